@@ -1,0 +1,74 @@
+use thiserror::Error;
+
+/// Everything that can be wrong with input handed to the core library.
+///
+/// Each variant names what was wrong and where, so a caller can show it to a user as is.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum CoreError {
+    /// A belief has no factors, or a factor has no values.
+    #[error("{what}: {detail}")]
+    Shape {
+        /// Which input (e.g. `start_belief`).
+        what: String,
+        /// What is wrong with its shape.
+        detail: String,
+    },
+    /// A probability or weight that is negative, NaN or infinite.
+    #[error("{what}: factor {factor}, value {value} is {found}, allowed: a finite number {allowed}")]
+    BadNumber {
+        /// Which input.
+        what: String,
+        /// Factor index.
+        factor: usize,
+        /// Value index within the factor.
+        value: usize,
+        /// The offending number.
+        found: f64,
+        /// The allowed range, in words.
+        allowed: &'static str,
+    },
+    /// A factor whose probabilities do not sum to one.
+    #[error("{what}: factor {factor} sums to {sum}, allowed: 1 within {tolerance}")]
+    NotNormalized {
+        /// Which input.
+        what: String,
+        /// Factor index.
+        factor: usize,
+        /// The sum found.
+        sum: f64,
+        /// The tolerance allowed.
+        tolerance: f64,
+    },
+    /// An information that refers to a factor or value that does not exist.
+    #[error("{what}: {detail}")]
+    BadInformation {
+        /// Which input.
+        what: String,
+        /// What is wrong.
+        detail: String,
+    },
+    /// A parameter outside its allowed range.
+    #[error("{name} = {found} is out of range, allowed: {allowed}")]
+    OutOfRange {
+        /// Parameter name.
+        name: String,
+        /// The value found, as text.
+        found: String,
+        /// The allowed range.
+        allowed: String,
+    },
+    /// The exact planner would exceed its node limit.
+    #[error("exact search exceeded max_nodes = {limit} at timestep {t}; use mode = \"pruned\" or raise the limit")]
+    NodeLimit {
+        /// The limit.
+        limit: usize,
+        /// The layer where it was exceeded.
+        t: usize,
+    },
+    /// A domain reported an error (invalid action, ...).
+    #[error("domain: {0}")]
+    Domain(String),
+}
+
+/// Shorthand for results with [`CoreError`].
+pub type Result<T, E = CoreError> = std::result::Result<T, E>;

@@ -1,0 +1,147 @@
+//! The human model ⟨I, T_H, B_H⁰, R_H⟩ (§4): the forward model T_H and Jeffrey's rule.
+
+use crate::belief::FactoredBelief;
+use crate::error::{CoreError, Result};
+use crate::info::Information;
+
+/// When |q − B̃(i)| is at most this, Jeffrey's rule is the identity and is applied as such,
+/// so an information that tells the human what they already believe leaves the belief
+/// bit-for-bit unchanged (and merges with null in the planner).
+pub const IDENTITY_TOLERANCE: f64 = 1e-12;
+
+/// The human's forward model T_H, applied to every factor on every timestep.
+///
+/// Implementations must keep each factor normalized. The planner calls it from many threads.
+pub trait ForwardModel: Send + Sync {
+    /// Apply T_H to the distribution of factor `factor`, in place.
+    fn forward_factor(&self, factor: usize, dist: &mut [f64]);
+
+    /// Apply T_H to every factor of `belief`.
+    fn forward(&self, belief: &mut FactoredBelief) {
+        let layout = belief.layout().clone();
+        let flat = belief.flat_mut();
+        for k in 0..layout.num_factors() {
+            self.forward_factor(k, &mut flat[layout.range(k)]);
+        }
+    }
+
+    /// True when T_H is the identity, which lets callers skip it.
+    fn is_identity(&self) -> bool {
+        false
+    }
+}
+
+/// DESIGN.md's T_H: a value stays with probability 1 − ε and moves to each of the other
+/// K − 1 values with probability ε/(K − 1): B̃(v) = (1 − ε)B(v) + ε(1 − B(v))/(K − 1).
+/// A factor with one value is left alone. The uniform belief is a fixed point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SymmetricNoise {
+    epsilon: f64,
+}
+
+impl SymmetricNoise {
+    /// T_H with stay probability 1 − ε; ε must be in [0, 1).
+    pub fn new(epsilon: f64) -> Result<Self> {
+        if !(0.0..1.0).contains(&epsilon) {
+            return Err(CoreError::OutOfRange {
+                name: "forward_epsilon".into(),
+                found: epsilon.to_string(),
+                allowed: "[0, 1)".into(),
+            });
+        }
+        Ok(Self { epsilon })
+    }
+
+    /// The ε of this model.
+    pub fn epsilon(&self) -> f64 {
+        self.epsilon
+    }
+}
+
+impl ForwardModel for SymmetricNoise {
+    fn forward_factor(&self, _factor: usize, dist: &mut [f64]) {
+        let k = dist.len();
+        if self.epsilon == 0.0 || k < 2 {
+            return;
+        }
+        let move_each = self.epsilon / (k - 1) as f64;
+        for p in dist.iter_mut() {
+            *p = (1.0 - self.epsilon) * *p + move_each * (1.0 - *p);
+        }
+    }
+
+    fn is_identity(&self) -> bool {
+        self.epsilon == 0.0
+    }
+}
+
+/// Jeffrey's rule on one factor's distribution (already moved by T_H), in place.
+///
+/// Where `holds[v]`: B'(v) = B̃(v)·q/B̃(i); elsewhere B'(v) = B̃(v)(1 − q)/(1 − B̃(i)).
+/// Edge rules: q is clamped to [0, 1]; if |q − B̃(i)| ≤ [`IDENTITY_TOLERANCE`] nothing changes;
+/// if a side has no mass (B̃(i) = 0 or 1) but q gives it some, that mass is spread uniformly
+/// over the side's values; a side with no mass that q gives none stays at 0 (0/0 = 0).
+pub fn jeffrey_update(dist: &mut [f64], holds: &[bool], q: f64) {
+    debug_assert_eq!(dist.len(), holds.len());
+    let q = if q.is_nan() { 0.0 } else { q.clamp(0.0, 1.0) };
+    let mut m = 0.0;
+    let mut n_holds = 0usize;
+    for (p, &h) in dist.iter().zip(holds) {
+        if h {
+            m += *p;
+            n_holds += 1;
+        }
+    }
+    if (q - m).abs() <= IDENTITY_TOLERANCE {
+        return;
+    }
+    let rest = 1.0 - m;
+    let n_rest = dist.len() - n_holds;
+    let holds_rule = side_rule(m, q, n_holds);
+    let rest_rule = side_rule(rest, 1.0 - q, n_rest);
+    for (p, &h) in dist.iter_mut().zip(holds) {
+        let rule = if h { holds_rule } else { rest_rule };
+        *p = match rule {
+            SideRule::Scale(s) => *p * s,
+            SideRule::Spread(x) => x,
+        };
+    }
+}
+
+#[derive(Clone, Copy)]
+enum SideRule {
+    Scale(f64),
+    Spread(f64),
+}
+
+fn side_rule(mass: f64, target: f64, count: usize) -> SideRule {
+    if mass > 0.0 {
+        SideRule::Scale(target / mass)
+    } else if target > 0.0 && count > 0 {
+        SideRule::Spread(target / count as f64)
+    } else {
+        SideRule::Scale(0.0)
+    }
+}
+
+/// One full human step: T_H on every factor, then Jeffrey's rule with `(info, q)` if any.
+///
+/// `info` must be valid for the belief's layout (checked by [`Information::check`]).
+pub fn human_update(
+    forward: &dyn ForwardModel,
+    before: &FactoredBelief,
+    info: Option<(&Information, f64)>,
+) -> FactoredBelief {
+    let mut after = before.clone();
+    forward.forward(&mut after);
+    if let Some((info, q)) = info {
+        let layout = after.layout().clone();
+        let mut holds = vec![false; layout.size(info.factor)];
+        for &v in &info.values {
+            holds[v] = true;
+        }
+        let range = layout.range(info.factor);
+        jeffrey_update(&mut after.flat_mut()[range], &holds, q);
+    }
+    after
+}

@@ -1,0 +1,1 @@
+//! Integration tests for infogive live in this package's `tests/` folder.
