@@ -29,6 +29,7 @@
 #![warn(missing_docs)]
 
 pub mod belief;
+pub mod domain;
 pub mod entropy;
 mod error;
 pub mod human;
@@ -40,6 +41,7 @@ pub use error::{CoreError, Result};
 /// The names most users need.
 pub mod prelude {
     pub use crate::belief::{FactoredBelief, Layout};
+    pub use crate::domain::{Domain, FactorSpec, Outcome};
     pub use crate::entropy::{Weights, weighted_entropy, weighted_gain};
     pub use crate::error::{CoreError, Result};
     pub use crate::human::{ForwardModel, SymmetricNoise, human_update, jeffrey_update};
