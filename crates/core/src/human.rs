@@ -85,17 +85,19 @@ pub fn jeffrey_update(dist: &mut [f64], holds: &[bool], q: f64) {
     debug_assert_eq!(dist.len(), holds.len());
     let q = if q.is_nan() { 0.0 } else { q.clamp(0.0, 1.0) };
     let mut m = 0.0;
+    let mut rest = 0.0;
     let mut n_holds = 0usize;
     for (p, &h) in dist.iter().zip(holds) {
         if h {
             m += *p;
             n_holds += 1;
+        } else {
+            rest += *p;
         }
     }
     if (q - m).abs() <= IDENTITY_TOLERANCE {
         return;
     }
-    let rest = 1.0 - m;
     let n_rest = dist.len() - n_holds;
     let holds_rule = side_rule(m, q, n_holds);
     let rest_rule = side_rule(rest, 1.0 - q, n_rest);

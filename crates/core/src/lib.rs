@@ -34,6 +34,7 @@ pub mod entropy;
 mod error;
 pub mod human;
 pub mod info;
+pub mod planner;
 pub mod score;
 
 pub use error::{CoreError, Result};

@@ -1,0 +1,322 @@
+//! Expanding one node: every edge's score, written into the node's slice of the layer's
+//! candidate buffer. Workers own a [`Scratch`] and reuse it across nodes and layers.
+
+use crate::belief::Layout;
+use crate::entropy::neg_p_ln_p;
+use crate::human::{ForwardModel, IDENTITY_TOLERANCE, jeffrey_update};
+use crate::info::InfoSpace;
+use crate::score::{EntropyScore, Score};
+
+/// Candidate key of null information; information j has key j + 1.
+pub(crate) const NULL_KEY: u32 = 0;
+
+/// Below this mass on either side the closed form is skipped for the direct update, so that
+/// the edge's score and the materialized child agree on the edge rules.
+const CLOSED_FORM_MIN_MASS: f64 = 1e-9;
+
+/// One scored edge out of a node.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Candidate {
+    /// Path score of the child through this edge.
+    pub total: f64,
+    /// Ordering key: `total` plus the optimistic estimate (pruned mode), else `total`.
+    pub priority: f64,
+    /// Weighted entropy of the child (entropy form only, else 0).
+    pub entropy: f64,
+    /// Parent node index in its layer.
+    pub node: u32,
+    /// [`NULL_KEY`] or information index + 1.
+    pub key: u32,
+    /// Whether the edge gives information (the child's history bit).
+    pub given: bool,
+}
+
+/// The per-layer facts every node's expansion shares.
+pub(crate) struct LayerContext<'a> {
+    pub layout: &'a Layout,
+    pub forward: &'a dyn ForwardModel,
+    pub score: &'a dyn Score,
+    pub infos: &'a InfoSpace,
+    /// τ_{B_A}[t](i) for every information i.
+    pub marginals: &'a [f64],
+    /// Per factor, the weighted entropy of the agent's final planned belief (the target of
+    /// the optimistic estimate), when the estimate is on.
+    pub targets: Option<&'a [f64]>,
+}
+
+/// A worker's buffers, sized once for a layout and reused.
+pub(crate) struct Scratch {
+    forwarded: Vec<f64>,
+    weighted: Vec<f64>,
+    weighted_log: Vec<f64>,
+    factor_weighted: Vec<f64>,
+    factor_weighted_log: Vec<f64>,
+    factor_entropy: Vec<f64>,
+    factor_mass: Vec<f64>,
+    edge_factor: Vec<f64>,
+    rows: Vec<f64>,
+    row_given: Vec<bool>,
+    row_keys: Vec<u32>,
+    row_scores: Vec<f64>,
+}
+
+impl Scratch {
+    pub(crate) fn new(layout: &Layout) -> Self {
+        let f = layout.num_factors();
+        Self {
+            forwarded: vec![0.0; layout.len()],
+            weighted: vec![0.0; layout.len()],
+            weighted_log: vec![0.0; layout.len()],
+            factor_weighted: vec![0.0; f],
+            factor_weighted_log: vec![0.0; f],
+            factor_entropy: vec![0.0; f],
+            factor_mass: vec![0.0; f],
+            edge_factor: Vec::new(),
+            rows: Vec::new(),
+            row_given: Vec::new(),
+            row_keys: Vec::new(),
+            row_scores: Vec::new(),
+        }
+    }
+}
+
+/// T_H applied to a flat belief, written into `out`.
+pub(crate) fn forward_into(layout: &Layout, forward: &dyn ForwardModel, src: &[f64], out: &mut [f64]) {
+    out.copy_from_slice(src);
+    if !forward.is_identity() {
+        for k in 0..layout.num_factors() {
+            forward.forward_factor(k, &mut out[layout.range(k)]);
+        }
+    }
+}
+
+#[inline]
+fn x_ln_x(x: f64) -> f64 {
+    if x > 0.0 { x * x.ln() } else { 0.0 }
+}
+
+#[inline]
+fn potential(score: &EntropyScore, remaining: f64) -> f64 {
+    let p = score.params();
+    if remaining >= p.threshold {
+        p.f.apply(remaining).max(0.0)
+    } else {
+        0.0
+    }
+}
+
+/// Expands one node into `out`; returns the number of candidates written and the number of
+/// edge scores computed.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn expand_node(
+    ctx: &LayerContext<'_>,
+    scratch: &mut Scratch,
+    node: u32,
+    belief: &[f64],
+    entropy: f64,
+    g: f64,
+    previous_given: bool,
+    out: &mut [Candidate],
+) -> (usize, u64) {
+    forward_into(ctx.layout, ctx.forward, belief, &mut scratch.forwarded);
+    match ctx.score.entropy_form() {
+        Some(es) => expand_entropy(ctx, es, scratch, node, entropy, g, previous_given, out),
+        None => expand_generic(ctx, scratch, node, belief, g, previous_given, out),
+    }
+}
+
+/// Marginal of information `j` under the forwarded belief.
+#[inline]
+fn forwarded_mass(ctx: &LayerContext<'_>, forwarded: &[f64], j: usize) -> f64 {
+    let info = ctx.infos.get(j);
+    let base = ctx.layout.range(info.factor).start;
+    info.values.iter().map(|&v| forwarded[base + v]).sum()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn expand_entropy(
+    ctx: &LayerContext<'_>,
+    es: &EntropyScore,
+    s: &mut Scratch,
+    node: u32,
+    entropy_before: f64,
+    g: f64,
+    previous_given: bool,
+    out: &mut [Candidate],
+) -> (usize, u64) {
+    let layout = ctx.layout;
+    let w = es.weights().as_flat();
+    for (i, &p) in s.forwarded.iter().enumerate() {
+        s.weighted[i] = w[i] * p;
+        s.weighted_log[i] = w[i] * x_ln_x(p);
+    }
+    let mut forwarded_entropy = 0.0;
+    let mut h_forwarded = 0.0;
+    for k in 0..layout.num_factors() {
+        let r = layout.range(k);
+        s.factor_weighted[k] = s.weighted[r.clone()].iter().sum();
+        s.factor_mass[k] = s.forwarded[r.clone()].iter().sum();
+        s.factor_weighted_log[k] = s.weighted_log[r].iter().sum();
+        let ent = -es.weights().factor_weight(k) * s.factor_weighted_log[k];
+        s.factor_entropy[k] = ent;
+        forwarded_entropy += ent;
+        if let Some(t) = ctx.targets {
+            h_forwarded += potential(es, ent - t[k]);
+        }
+    }
+    let mut n = 0;
+    let mut edges = 0u64;
+    let mut push = |out: &mut [Candidate], total: f64, h: f64, entropy: f64, key: u32, given: bool| {
+        out[n] = Candidate {
+            total,
+            priority: total + h,
+            entropy,
+            node,
+            key,
+            given,
+        };
+        n += 1;
+    };
+    // Null: the child is the forwarded belief.
+    edges += 1;
+    push(
+        out,
+        g + es.of_gain(entropy_before - forwarded_entropy, false, previous_given),
+        h_forwarded,
+        forwarded_entropy,
+        NULL_KEY,
+        false,
+    );
+    let mut silent: Option<u32> = None;
+    for j in 0..ctx.infos.len() {
+        let info = ctx.infos.get(j);
+        let k = info.factor;
+        let base = layout.range(k).start;
+        let mut m = 0.0;
+        let mut wh = 0.0;
+        let mut eh = 0.0;
+        for &v in &info.values {
+            m += s.forwarded[base + v];
+            wh += s.weighted[base + v];
+            eh += s.weighted_log[base + v];
+        }
+        let q = ctx.marginals[j];
+        if (q - m).abs() <= IDENTITY_TOLERANCE {
+            silent.get_or_insert(j as u32);
+            continue;
+        }
+        let rest = s.factor_mass[k] - m;
+        let factor_entropy = if m > CLOSED_FORM_MIN_MASS && rest > CLOSED_FORM_MIN_MASS {
+            let alpha = q / m;
+            let beta = (1.0 - q) / rest;
+            let wn = s.factor_weighted[k] - wh;
+            let en = s.factor_weighted_log[k] - eh;
+            -es.weights().factor_weight(k) * (x_ln_x(alpha) * wh + alpha * eh + x_ln_x(beta) * wn + beta * en)
+        } else {
+            // A side without mass: the spread rule, computed directly.
+            let r = layout.range(k);
+            s.edge_factor.clear();
+            s.edge_factor.extend_from_slice(&s.forwarded[r.clone()]);
+            jeffrey_update(&mut s.edge_factor, ctx.infos.mask(j), q);
+            let wk = es.weights().factor(k);
+            es.weights().factor_weight(k)
+                * s.edge_factor.iter().zip(wk).map(|(&p, &w)| w * neg_p_ln_p(p)).sum::<f64>()
+        };
+        let child_entropy = forwarded_entropy - s.factor_entropy[k] + factor_entropy;
+        let h = match ctx.targets {
+            Some(t) => {
+                h_forwarded - potential(es, s.factor_entropy[k] - t[k])
+                    + potential(es, factor_entropy - t[k])
+            }
+            None => 0.0,
+        };
+        edges += 1;
+        push(
+            out,
+            g + es.of_gain(entropy_before - child_entropy, true, previous_given),
+            h,
+            child_entropy,
+            j as u32 + 1,
+            true,
+        );
+    }
+    if let Some(j) = silent {
+        edges += 1;
+        push(
+            out,
+            g + es.of_gain(entropy_before - forwarded_entropy, true, previous_given),
+            h_forwarded,
+            forwarded_entropy,
+            j + 1,
+            true,
+        );
+    }
+    (n, edges)
+}
+
+fn expand_generic(
+    ctx: &LayerContext<'_>,
+    s: &mut Scratch,
+    node: u32,
+    belief: &[f64],
+    g: f64,
+    previous_given: bool,
+    out: &mut [Candidate],
+) -> (usize, u64) {
+    let width = belief.len();
+    s.rows.clear();
+    s.row_given.clear();
+    s.row_keys.clear();
+    // Null, then every changing information, then one silent representative.
+    s.rows.extend_from_slice(&s.forwarded);
+    s.row_given.push(false);
+    s.row_keys.push(NULL_KEY);
+    let mut silent: Option<u32> = None;
+    for j in 0..ctx.infos.len() {
+        let m = forwarded_mass(ctx, &s.forwarded, j);
+        let q = ctx.marginals[j];
+        if (q - m).abs() <= IDENTITY_TOLERANCE {
+            silent.get_or_insert(j as u32);
+            continue;
+        }
+        let start = s.rows.len();
+        s.rows.extend_from_slice(&s.forwarded);
+        let r = ctx.layout.range(ctx.infos.get(j).factor);
+        jeffrey_update(
+            &mut s.rows[start + r.start..start + r.end],
+            ctx.infos.mask(j),
+            q,
+        );
+        s.row_given.push(true);
+        s.row_keys.push(j as u32 + 1);
+    }
+    if let Some(j) = silent {
+        s.rows.extend_from_slice(&s.forwarded);
+        s.row_given.push(true);
+        s.row_keys.push(j + 1);
+    }
+    let count = s.row_keys.len();
+    s.row_scores.clear();
+    s.row_scores.resize(count, 0.0);
+    ctx.score.score_batch(
+        belief,
+        &s.rows[..count * width],
+        &s.row_given,
+        previous_given,
+        &mut s.row_scores,
+    );
+    for i in 0..count {
+        let score = s.row_scores[i];
+        let score = if score.is_finite() { score } else { f64::MIN / 4.0 };
+        let total = g + score;
+        out[i] = Candidate {
+            total,
+            priority: total,
+            entropy: 0.0,
+            node,
+            key: s.row_keys[i],
+            given: s.row_given[i],
+        };
+    }
+    (count, count as u64)
+}

@@ -1,0 +1,117 @@
+//! The information planner: Algorithm 2, lines 4–10.
+//!
+//! Nodes are (human belief, timestep); an edge from (B_H, t) to (B_H', t + 1) exists for every
+//! information i (null included) with B_H' the result of T_H and Jeffrey's rule with the
+//! marginal τ_{B_A}[t](i); its weight is R_H(B_H, B_H'). The plan is the longest weighted path
+//! from the root (B_H⁰, 0) to the last layer. The search runs layer by layer: every node of a
+//! layer is expanded in parallel (rayon), candidates are ordered by a total order, and
+//! children with bit-identical beliefs merge (the merge is exact: a node's future depends
+//! only on its belief, and on the previous step's information when the score uses history).
+//!
+//! Two reductions are exact and used in every mode:
+//! - an information whose marginal equals the human's B̃_H(i) leaves the belief unchanged
+//!   (Jeffrey's rule is the identity), so all such informations lead to one child with one
+//!   score; the planner scores one representative, the lowest-indexed one;
+//! - with the weighted-entropy score, an edge's score needs only the changed factor's
+//!   entropy, found in closed form from per-node sums (two logarithms per edge).
+//!
+//! Ties break by a documented order: higher path score first, then the lower parent node
+//! index (parents are themselves in this order), then null before informations, and
+//! informations in information-space order. The order does not depend on the thread count,
+//! so plans are bit-for-bit the same with any number of threads.
+
+mod brute;
+mod expand;
+mod search;
+
+pub use brute::brute_force;
+pub use search::InfoPlanner;
+
+use crate::belief::FactoredBelief;
+use crate::human::ForwardModel;
+use crate::info::InfoSpace;
+use crate::score::Score;
+use serde::Serialize;
+
+/// How the planner searches the DAG.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum PlanMode {
+    /// Every node is kept (identical beliefs still merge). Fails with
+    /// [`CoreError::NodeLimit`](crate::CoreError::NodeLimit) if a layer would exceed `max_nodes`.
+    Exact {
+        /// The most nodes one layer may hold.
+        max_nodes: usize,
+    },
+    /// A beam: each layer keeps the `beam_width` best distinct nodes by path score plus an
+    /// optimistic estimate of the score still to come (see `docs/ARCHITECTURE.md`).
+    Pruned {
+        /// Nodes kept per layer.
+        beam_width: usize,
+    },
+}
+
+impl PlanMode {
+    /// Default exact limit: one million nodes per layer.
+    pub const DEFAULT_MAX_NODES: usize = 1_000_000;
+    /// Default beam width.
+    pub const DEFAULT_BEAM_WIDTH: usize = 8;
+
+    /// The short name used in configs and logs.
+    pub fn name(&self) -> &'static str {
+        match self {
+            PlanMode::Exact { .. } => "exact",
+            PlanMode::Pruned { .. } => "pruned",
+        }
+    }
+}
+
+impl Default for PlanMode {
+    fn default() -> Self {
+        PlanMode::Pruned {
+            beam_width: Self::DEFAULT_BEAM_WIDTH,
+        }
+    }
+}
+
+/// One planning problem: everything the DAG search needs.
+#[derive(Clone, Copy)]
+pub struct PlanProblem<'a> {
+    /// The human's forward model T_H.
+    pub forward: &'a dyn ForwardModel,
+    /// The score to maximize (the true R_H, or a learned one).
+    pub score: &'a dyn Score,
+    /// The human's belief now, B_H.
+    pub start: &'a FactoredBelief,
+    /// τ_{B_A}: the agent's belief over the human-facing factors at each planned timestep.
+    pub trajectory: &'a [FactoredBelief],
+    /// The information space (null is always available).
+    pub infos: &'a InfoSpace,
+    /// Whether information was given on the step before the plan starts.
+    pub previous_given: bool,
+}
+
+/// What the search did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct PlanStats {
+    /// Nodes created, the root included.
+    pub nodes: u64,
+    /// Edge scores computed.
+    pub edges: u64,
+    /// Children dropped because an identical node already existed in their layer.
+    pub merged: u64,
+    /// Children dropped by the beam (0 in exact mode).
+    pub pruned: u64,
+    /// Wall-clock planning time.
+    pub runtime_s: f64,
+}
+
+/// The information plan: one information (its index in the space) or null per timestep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InfoPlan {
+    /// `None` is null information.
+    pub infos: Vec<Option<usize>>,
+    /// The total score of the plan under the problem's score.
+    pub score: f64,
+    /// Search statistics.
+    pub stats: PlanStats,
+}

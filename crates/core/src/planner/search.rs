@@ -1,0 +1,351 @@
+//! The layer-by-layer longest-path search over the DAG of human beliefs.
+
+use super::expand::{Candidate, LayerContext, NULL_KEY, Scratch, expand_node, forward_into};
+use super::{InfoPlan, PlanMode, PlanProblem, PlanStats};
+use crate::belief::Layout;
+use crate::entropy::weighted_entropy_of;
+use crate::error::{CoreError, Result};
+use crate::human::jeffrey_update;
+use rayon::prelude::*;
+use std::cmp::Ordering;
+use std::collections::HashMap;
+use std::time::Instant;
+
+/// The nodes of one layer, flat: beliefs back to back, and per node its path score,
+/// weighted entropy and history bit.
+#[derive(Default)]
+struct Layer {
+    beliefs: Vec<f64>,
+    g: Vec<f64>,
+    entropy: Vec<f64>,
+    given: Vec<bool>,
+}
+
+impl Layer {
+    fn clear(&mut self) {
+        self.beliefs.clear();
+        self.g.clear();
+        self.entropy.clear();
+        self.given.clear();
+    }
+    fn len(&self) -> usize {
+        self.g.len()
+    }
+}
+
+/// The information planner. It owns its buffers and reuses them from plan to plan.
+///
+/// ```
+/// use infogive_core::prelude::*;
+/// use infogive_core::planner::{InfoPlanner, PlanMode, PlanProblem};
+///
+/// let layout = Layout::uniform(1, 4).unwrap();
+/// let human = FactoredBelief::uniform(layout.clone());
+/// let weights = Weights::repeated(&[10.0, 5.0, 1.0, 1.0], 1).unwrap();
+/// let score = EntropyScore::new(weights, ScoreParams::default()).unwrap();
+/// let forward = SymmetricNoise::new(0.0).unwrap();
+/// let infos = InfoSpace::is_and_is_not(&layout, |_| (0..4).collect(),
+///     |is, _, v| format!("{}(T{}, L)", if is { "At" } else { "NotAt" }, v + 1)).unwrap();
+/// let knows = |p: Vec<f64>| FactoredBelief::from_factors(&[p], "agent").unwrap();
+/// let trajectory = [knows(vec![0.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0]),
+///                   knows(vec![0.0, 0.0, 0.5, 0.5]), knows(vec![0.0, 0.0, 0.0, 1.0])];
+/// let problem = PlanProblem { forward: &forward, score: &score, start: &human,
+///     trajectory: &trajectory, infos: &infos, previous_given: false };
+/// let plan = InfoPlanner::new(PlanMode::Exact { max_nodes: 10_000 }).plan(&problem).unwrap();
+/// assert_eq!(plan.infos.len(), 3);
+/// assert!(plan.score > 0.0);
+/// ```
+pub struct InfoPlanner {
+    mode: PlanMode,
+    layers_back: Vec<Vec<(u32, u32)>>,
+    current: Layer,
+    next: Layer,
+    candidates: Vec<Candidate>,
+    counts: Vec<(usize, u64)>,
+    ordered: Vec<Candidate>,
+    marginals: Vec<f64>,
+    child: Vec<f64>,
+}
+
+impl InfoPlanner {
+    /// A planner for `mode`.
+    pub fn new(mode: PlanMode) -> Self {
+        Self {
+            mode,
+            layers_back: Vec::new(),
+            current: Layer::default(),
+            next: Layer::default(),
+            candidates: Vec::new(),
+            counts: Vec::new(),
+            ordered: Vec::new(),
+            marginals: Vec::new(),
+            child: Vec::new(),
+        }
+    }
+
+    /// The search mode.
+    pub fn mode(&self) -> PlanMode {
+        self.mode
+    }
+
+    /// Plans information for every timestep of `problem.trajectory`.
+    pub fn plan(&mut self, problem: &PlanProblem<'_>) -> Result<InfoPlan> {
+        let started = Instant::now();
+        check_problem(problem, self.mode)?;
+        let layout = problem.start.layout().clone();
+        let width = layout.len();
+        let stride = problem.infos.len() + 2;
+        let history = problem.score.uses_history();
+        let entropy_form = problem.score.entropy_form();
+
+        let targets: Option<Vec<f64>> = match (self.mode, entropy_form, problem.trajectory.last()) {
+            (PlanMode::Pruned { .. }, Some(es), Some(last)) => Some(
+                (0..layout.num_factors())
+                    .map(|k| {
+                        es.weights().factor_weight(k)
+                            * weighted_entropy_of(last.factor(k), es.weights().factor(k))
+                    })
+                    .collect(),
+            ),
+            _ => None,
+        };
+
+        let mut stats = PlanStats {
+            nodes: 1,
+            ..PlanStats::default()
+        };
+        self.layers_back.clear();
+        self.current.clear();
+        self.current.beliefs.extend_from_slice(problem.start.as_flat());
+        self.current.g.push(0.0);
+        self.current.entropy.push(
+            entropy_form.map_or(0.0, |es| es.entropy_flat(problem.start.as_flat())),
+        );
+        self.current.given.push(history && problem.previous_given);
+
+        for (t, agent) in problem.trajectory.iter().enumerate() {
+            self.marginals.clear();
+            self.marginals
+                .extend(problem.infos.iter().map(|i| i.marginal(agent)));
+            let ctx = LayerContext {
+                layout: &layout,
+                forward: problem.forward,
+                score: problem.score,
+                infos: problem.infos,
+                marginals: &self.marginals,
+                targets: targets.as_deref(),
+            };
+            let n_nodes = self.current.len();
+            self.candidates
+                .resize(n_nodes * stride, Candidate::default());
+            self.counts.resize(n_nodes, (0, 0));
+            let current = &self.current;
+            self.candidates[..n_nodes * stride]
+                .par_chunks_mut(stride)
+                .zip(self.counts[..n_nodes].par_iter_mut())
+                .enumerate()
+                .for_each_init(
+                    || Scratch::new(&layout),
+                    |scratch, (i, (out, count))| {
+                        *count = expand_node(
+                            &ctx,
+                            scratch,
+                            i as u32,
+                            &current.beliefs[i * width..(i + 1) * width],
+                            current.entropy[i],
+                            current.g[i],
+                            current.given[i],
+                            out,
+                        );
+                    },
+                );
+            self.ordered.clear();
+            for (i, &(n, edges)) in self.counts[..n_nodes].iter().enumerate() {
+                stats.edges += edges;
+                self.ordered
+                    .extend_from_slice(&self.candidates[i * stride..i * stride + n]);
+            }
+            if !history {
+                for c in &mut self.ordered {
+                    c.given = false;
+                }
+            }
+            let keep = match self.mode {
+                PlanMode::Exact { max_nodes } => (max_nodes, true),
+                PlanMode::Pruned { beam_width } => (beam_width, false),
+            };
+            let sorted = order_candidates(&mut self.ordered, keep.0, keep.1);
+            let back = self.select(&layout, problem, keep, sorted, t, &mut stats)?;
+            self.layers_back.push(back);
+            std::mem::swap(&mut self.current, &mut self.next);
+        }
+
+        // Best final node: highest path score, the first in layer order on ties.
+        let mut best = 0usize;
+        for i in 1..self.current.len() {
+            if self.current.g[i] > self.current.g[best] {
+                best = i;
+            }
+        }
+        let score = if problem.trajectory.is_empty() {
+            0.0
+        } else {
+            self.current.g[best]
+        };
+        let mut infos = vec![None; problem.trajectory.len()];
+        let mut node = best as u32;
+        for t in (0..self.layers_back.len()).rev() {
+            let (parent, key) = self.layers_back[t][node as usize];
+            infos[t] = (key != NULL_KEY).then(|| key as usize - 1);
+            node = parent;
+        }
+        stats.runtime_s = started.elapsed().as_secs_f64();
+        Ok(InfoPlan {
+            infos,
+            score,
+            stats,
+        })
+    }
+
+    /// Walks the ordered candidates, materializes children, merges identical ones and keeps
+    /// at most `limit` (an error in exact mode, a cut in pruned mode).
+    fn select(
+        &mut self,
+        layout: &Layout,
+        problem: &PlanProblem<'_>,
+        (limit, exact): (usize, bool),
+        mut sorted: usize,
+        t: usize,
+        stats: &mut PlanStats,
+    ) -> Result<Vec<(u32, u32)>> {
+        let width = layout.len();
+        self.next.clear();
+        let mut back = Vec::new();
+        let mut seen: HashMap<(u64, bool), u32> = HashMap::new();
+        self.child.resize(width, 0.0);
+        for idx in 0..self.ordered.len() {
+            if idx == sorted {
+                self.ordered[sorted..].par_sort_unstable_by(compare);
+                sorted = self.ordered.len();
+            }
+            let c = self.ordered[idx];
+            if self.next.len() == limit {
+                if exact {
+                    return Err(CoreError::NodeLimit { limit, t });
+                }
+                stats.pruned += (self.ordered.len() - idx) as u64;
+                break;
+            }
+            let parent = c.node as usize;
+            forward_into(
+                layout,
+                problem.forward,
+                &self.current.beliefs[parent * width..(parent + 1) * width],
+                &mut self.child,
+            );
+            if c.key != NULL_KEY {
+                let j = c.key as usize - 1;
+                let q = self.marginals[j];
+                let r = layout.range(problem.infos.get(j).factor);
+                jeffrey_update(&mut self.child[r], problem.infos.mask(j), q);
+            }
+            let hash = hash_belief(&self.child);
+            let duplicate = match seen.get(&(hash, c.given)) {
+                Some(&n) => {
+                    let n = n as usize;
+                    self.next.beliefs[n * width..(n + 1) * width] == self.child[..]
+                        || (0..self.next.len()).any(|m| {
+                            self.next.given[m] == c.given
+                                && self.next.beliefs[m * width..(m + 1) * width] == self.child[..]
+                        })
+                }
+                None => false,
+            };
+            if duplicate {
+                stats.merged += 1;
+                continue;
+            }
+            seen.entry((hash, c.given))
+                .or_insert(self.next.len() as u32);
+            self.next.beliefs.extend_from_slice(&self.child);
+            self.next.g.push(c.total);
+            self.next.entropy.push(c.entropy);
+            self.next.given.push(c.given);
+            back.push((c.node, c.key));
+            stats.nodes += 1;
+        }
+        Ok(back)
+    }
+}
+
+/// The documented total order: priority descending, then parent node, then key (null first).
+fn compare(a: &Candidate, b: &Candidate) -> Ordering {
+    b.priority
+        .total_cmp(&a.priority)
+        .then(a.node.cmp(&b.node))
+        .then(a.key.cmp(&b.key))
+}
+
+/// Sorts the candidates by [`compare`]. In pruned mode with many candidates only the best
+/// `head` are put in order first; returns how many leading entries are sorted. The order of
+/// what is kept is the same as after a full sort.
+fn order_candidates(cands: &mut [Candidate], keep: usize, exact: bool) -> usize {
+    let head = keep.saturating_mul(8).max(64);
+    if !exact && cands.len() > head * 2 {
+        cands.select_nth_unstable_by(head, compare);
+        cands[..head].sort_unstable_by(compare);
+        head
+    } else {
+        cands.par_sort_unstable_by(compare);
+        cands.len()
+    }
+}
+
+fn hash_belief(b: &[f64]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for x in b {
+        h ^= x.to_bits();
+        h = h.wrapping_mul(0x0000_0100_0000_01b3).rotate_left(29);
+    }
+    h
+}
+
+fn check_problem(problem: &PlanProblem<'_>, mode: PlanMode) -> Result<()> {
+    let layout = problem.start.layout();
+    match mode {
+        PlanMode::Exact { max_nodes } if max_nodes == 0 => {
+            return Err(CoreError::OutOfRange {
+                name: "max_nodes".into(),
+                found: "0".into(),
+                allowed: ">= 1".into(),
+            });
+        }
+        PlanMode::Pruned { beam_width } if beam_width == 0 => {
+            return Err(CoreError::OutOfRange {
+                name: "beam_width".into(),
+                found: "0".into(),
+                allowed: ">= 1".into(),
+            });
+        }
+        _ => {}
+    }
+    for (t, b) in problem.trajectory.iter().enumerate() {
+        if b.layout() != layout {
+            return Err(CoreError::Shape {
+                what: format!("agent_belief_trajectory[{t}]"),
+                detail: format!(
+                    "factor sizes {:?} do not match start_belief's {:?}",
+                    b.layout().sizes(),
+                    layout.sizes()
+                ),
+            });
+        }
+    }
+    if let Some(es) = problem.score.entropy_form() {
+        es.weights().check_layout(layout, "start_belief")?;
+    }
+    for (j, info) in problem.infos.iter().enumerate() {
+        info.check(layout, &format!("info_space[{j}]"))?;
+    }
+    Ok(())
+}
