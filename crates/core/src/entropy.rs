@@ -151,7 +151,9 @@ pub fn weighted_entropy_of(p: &[f64], w: &[f64]) -> f64 {
 pub fn weighted_entropy(belief: &FactoredBelief, weights: &Weights) -> f64 {
     debug_assert_eq!(belief.layout(), weights.layout());
     (0..belief.num_factors())
-        .map(|k| weights.factor_weight(k) * weighted_entropy_of(belief.factor(k), weights.factor(k)))
+        .map(|k| {
+            weights.factor_weight(k) * weighted_entropy_of(belief.factor(k), weights.factor(k))
+        })
         .sum()
 }
 

@@ -14,7 +14,9 @@ pub enum CoreError {
         detail: String,
     },
     /// A probability or weight that is negative, NaN or infinite.
-    #[error("{what}: factor {factor}, value {value} is {found}, allowed: a finite number {allowed}")]
+    #[error(
+        "{what}: factor {factor}, value {value} is {found}, allowed: a finite number {allowed}"
+    )]
     BadNumber {
         /// Which input.
         what: String,
@@ -58,7 +60,9 @@ pub enum CoreError {
         allowed: String,
     },
     /// The exact planner would exceed its node limit.
-    #[error("exact search exceeded max_nodes = {limit} at timestep {t}; use mode = \"pruned\" or raise the limit")]
+    #[error(
+        "exact search exceeded max_nodes = {limit} at timestep {t}; use mode = \"pruned\" or raise the limit"
+    )]
     NodeLimit {
         /// The limit.
         limit: usize,

@@ -44,7 +44,11 @@ impl Information {
     /// The marginal B(i) = Σ_{v ∈ values} B[factor](v).
     pub fn marginal(&self, belief: &FactoredBelief) -> f64 {
         let dist = belief.factor(self.factor);
-        self.values.iter().map(|&v| dist[v]).sum::<f64>().clamp(0.0, 1.0)
+        self.values
+            .iter()
+            .map(|&v| dist[v])
+            .sum::<f64>()
+            .clamp(0.0, 1.0)
     }
 
     /// Checks the fluent against a layout: factor in range, values in range, a proper,
@@ -118,7 +122,12 @@ impl InfoSpace {
         for k in 0..layout.num_factors() {
             for v in values_of(k) {
                 infos.push(Information::is_value(k, v, name(true, k, v)));
-                infos.push(Information::is_not_value(k, v, layout.size(k), name(false, k, v)));
+                infos.push(Information::is_not_value(
+                    k,
+                    v,
+                    layout.size(k),
+                    name(false, k, v),
+                ));
             }
         }
         Self::new(infos, layout)

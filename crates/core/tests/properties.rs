@@ -5,16 +5,14 @@ use proptest::prelude::*;
 
 /// A random distribution with some exact zeros, normalized.
 fn dist(max_len: usize) -> impl Strategy<Value = Vec<f64>> {
-    prop::collection::vec(prop_oneof![1 => Just(0.0), 4 => 0.0f64..1.0], 2..=max_len).prop_filter_map(
-        "all zero",
-        |mut v| {
+    prop::collection::vec(prop_oneof![1 => Just(0.0), 4 => 0.0f64..1.0], 2..=max_len)
+        .prop_filter_map("all zero", |mut v| {
             let s: f64 = v.iter().sum();
             (s > 1e-6).then(|| {
                 v.iter_mut().for_each(|x| *x /= s);
                 v
             })
-        },
-    )
+        })
 }
 
 fn belief() -> impl Strategy<Value = FactoredBelief> {
@@ -32,7 +30,11 @@ fn weights_for(b: &FactoredBelief) -> impl Strategy<Value = Weights> + use<> {
 }
 
 fn shannon(b: &FactoredBelief) -> f64 {
-    b.as_flat().iter().filter(|&&p| p > 0.0).map(|&p| -p * p.ln()).sum()
+    b.as_flat()
+        .iter()
+        .filter(|&&p| p > 0.0)
+        .map(|&p| -p * p.ln())
+        .sum()
 }
 
 proptest! {
@@ -114,17 +116,33 @@ fn figure_2_not_at_t3_gains_about_0_03() {
     let human = FactoredBelief::uniform(layout);
     let w = Weights::repeated(&[10.0, 5.0, 1.0, 1.0], 1).unwrap();
     let not_t3 = Information::is_not_value(0, 2, 4, "NotAt(T3, L)");
-    let after = human_update(&SymmetricNoise::new(0.0).unwrap(), &human, Some((&not_t3, 1.0)));
+    let after = human_update(
+        &SymmetricNoise::new(0.0).unwrap(),
+        &human,
+        Some((&not_t3, 1.0)),
+    );
     let gain = weighted_gain(&human, &after, &w);
     assert!((gain - 0.0325).abs() < 5e-4, "gain {gain}");
 }
 
 #[test]
 fn bad_beliefs_are_typed_errors() {
-    assert!(matches!(FactoredBelief::from_factors(&[vec![0.5, 0.6]], "b"), Err(CoreError::NotNormalized { factor: 0, .. })));
-    assert!(matches!(FactoredBelief::from_factors(&[vec![1.5, -0.5]], "b"), Err(CoreError::BadNumber { value: 1, .. })));
-    assert!(matches!(FactoredBelief::from_factors(&[vec![f64::NAN, 1.0]], "b"), Err(CoreError::BadNumber { .. })));
-    assert!(matches!(FactoredBelief::from_factors(&[vec![]], "b"), Err(CoreError::Shape { .. })));
+    assert!(matches!(
+        FactoredBelief::from_factors(&[vec![0.5, 0.6]], "b"),
+        Err(CoreError::NotNormalized { factor: 0, .. })
+    ));
+    assert!(matches!(
+        FactoredBelief::from_factors(&[vec![1.5, -0.5]], "b"),
+        Err(CoreError::BadNumber { value: 1, .. })
+    ));
+    assert!(matches!(
+        FactoredBelief::from_factors(&[vec![f64::NAN, 1.0]], "b"),
+        Err(CoreError::BadNumber { .. })
+    ));
+    assert!(matches!(
+        FactoredBelief::from_factors(&[vec![]], "b"),
+        Err(CoreError::Shape { .. })
+    ));
     assert!(FactoredBelief::from_factors(&[], "b").is_err());
     assert!(SymmetricNoise::new(1.0).is_err());
     assert!(SymmetricNoise::new(-0.1).is_err());

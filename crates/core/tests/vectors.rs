@@ -10,7 +10,13 @@ fn factors(v: &Value) -> Vec<Vec<f64>> {
     v.as_array()
         .unwrap()
         .iter()
-        .map(|f| f.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
+        .map(|f| {
+            f.as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        })
         .collect()
 }
 
@@ -28,27 +34,46 @@ fn every_reference_case_matches() {
             Value::Null => None,
             i => Some(Information::new(
                 i["factor"].as_u64().unwrap() as usize,
-                i["values"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap() as usize).collect(),
+                i["values"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|v| v.as_u64().unwrap() as usize)
+                    .collect(),
                 "",
             )),
         };
         let marginal = case["marginal"].as_f64();
         if let (Some(i), Some(q)) = (&info, marginal) {
-            let agent = FactoredBelief::from_factors(&factors(&case["agent_belief"]), "agent").unwrap();
+            let agent =
+                FactoredBelief::from_factors(&factors(&case["agent_belief"]), "agent").unwrap();
             assert!((i.marginal(&agent) - q).abs() < TOL, "case {n}: marginal");
         }
         let after = human_update(&forward, &before, info.as_ref().zip(marginal));
         let expected = factors(&case["expected_after"]);
         for (k, row) in expected.iter().enumerate() {
             for (v, &p) in row.iter().enumerate() {
-                assert!((after.factor(k)[v] - p).abs() < TOL, "case {n}: after[{k}][{v}] = {} vs {p}", after.factor(k)[v]);
+                assert!(
+                    (after.factor(k)[v] - p).abs() < TOL,
+                    "case {n}: after[{k}][{v}] = {} vs {p}",
+                    after.factor(k)[v]
+                );
             }
         }
         let s0 = weighted_entropy(&before, &weights);
         let s1 = weighted_entropy(&after, &weights);
-        assert!((s0 - case["expected_weighted_entropy_before"].as_f64().unwrap()).abs() < TOL, "case {n}: S before");
-        assert!((s1 - case["expected_weighted_entropy_after"].as_f64().unwrap()).abs() < TOL, "case {n}: S after");
-        assert!((s0 - s1 - case["expected_gain"].as_f64().unwrap()).abs() < TOL, "case {n}: gain");
+        assert!(
+            (s0 - case["expected_weighted_entropy_before"].as_f64().unwrap()).abs() < TOL,
+            "case {n}: S before"
+        );
+        assert!(
+            (s1 - case["expected_weighted_entropy_after"].as_f64().unwrap()).abs() < TOL,
+            "case {n}: S after"
+        );
+        assert!(
+            (s0 - s1 - case["expected_gain"].as_f64().unwrap()).abs() < TOL,
+            "case {n}: gain"
+        );
         let params: ScoreParams = ScoreParams {
             f: serde_json::from_value(case["score"]["f"].clone()).unwrap(),
             threshold: case["score"]["threshold"].as_f64().unwrap(),
@@ -64,6 +89,9 @@ fn every_reference_case_matches() {
             previous_given: false,
         });
         let want = case["expected_score"].as_f64().unwrap();
-        assert!((got - want).abs() < TOL * want.abs().max(1.0), "case {n}: score {got} vs {want}");
+        assert!(
+            (got - want).abs() < TOL * want.abs().max(1.0),
+            "case {n}: score {got} vs {want}"
+        );
     }
 }

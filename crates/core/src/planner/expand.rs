@@ -81,7 +81,12 @@ impl Scratch {
 }
 
 /// T_H applied to a flat belief, written into `out`.
-pub(crate) fn forward_into(layout: &Layout, forward: &dyn ForwardModel, src: &[f64], out: &mut [f64]) {
+pub(crate) fn forward_into(
+    layout: &Layout,
+    forward: &dyn ForwardModel,
+    src: &[f64],
+    out: &mut [f64],
+) {
     out.copy_from_slice(src);
     if !forward.is_identity() {
         for k in 0..layout.num_factors() {
@@ -166,17 +171,18 @@ fn expand_entropy(
     }
     let mut n = 0;
     let mut edges = 0u64;
-    let mut push = |out: &mut [Candidate], total: f64, h: f64, entropy: f64, key: u32, given: bool| {
-        out[n] = Candidate {
-            total,
-            priority: total + h,
-            entropy,
-            node,
-            key,
-            given,
+    let mut push =
+        |out: &mut [Candidate], total: f64, h: f64, entropy: f64, key: u32, given: bool| {
+            out[n] = Candidate {
+                total,
+                priority: total + h,
+                entropy,
+                node,
+                key,
+                given,
+            };
+            n += 1;
         };
-        n += 1;
-    };
     // Null: the child is the forwarded belief.
     edges += 1;
     push(
@@ -211,7 +217,8 @@ fn expand_entropy(
             let beta = (1.0 - q) / rest;
             let wn = s.factor_weighted[k] - wh;
             let en = s.factor_weighted_log[k] - eh;
-            -es.weights().factor_weight(k) * (x_ln_x(alpha) * wh + alpha * eh + x_ln_x(beta) * wn + beta * en)
+            -es.weights().factor_weight(k)
+                * (x_ln_x(alpha) * wh + alpha * eh + x_ln_x(beta) * wn + beta * en)
         } else {
             // A side without mass: the spread rule, computed directly.
             let r = layout.range(k);
@@ -220,7 +227,11 @@ fn expand_entropy(
             jeffrey_update(&mut s.edge_factor, ctx.infos.mask(j), q);
             let wk = es.weights().factor(k);
             es.weights().factor_weight(k)
-                * s.edge_factor.iter().zip(wk).map(|(&p, &w)| w * neg_p_ln_p(p)).sum::<f64>()
+                * s.edge_factor
+                    .iter()
+                    .zip(wk)
+                    .map(|(&p, &w)| w * neg_p_ln_p(p))
+                    .sum::<f64>()
         };
         let child_entropy = forwarded_entropy - s.factor_entropy[k] + factor_entropy;
         let h = match ctx.targets {
@@ -307,7 +318,11 @@ fn expand_generic(
     );
     for i in 0..count {
         let score = s.row_scores[i];
-        let score = if score.is_finite() { score } else { f64::MIN / 4.0 };
+        let score = if score.is_finite() {
+            score
+        } else {
+            f64::MIN / 4.0
+        };
         let total = g + score;
         out[i] = Candidate {
             total,

@@ -54,7 +54,7 @@ impl PlanMode {
     /// Default exact limit: one million nodes per layer.
     pub const DEFAULT_MAX_NODES: usize = 1_000_000;
     /// Default beam width.
-    pub const DEFAULT_BEAM_WIDTH: usize = 8;
+    pub const DEFAULT_BEAM_WIDTH: usize = 16;
 
     /// The short name used in configs and logs.
     pub fn name(&self) -> &'static str {

@@ -98,15 +98,29 @@ impl InfoPlanner {
         let history = problem.score.uses_history();
         let entropy_form = problem.score.entropy_form();
 
-        let targets: Option<Vec<f64>> = match (self.mode, entropy_form, problem.trajectory.last()) {
-            (PlanMode::Pruned { .. }, Some(es), Some(last)) => Some(
-                (0..layout.num_factors())
-                    .map(|k| {
-                        es.weights().factor_weight(k)
-                            * weighted_entropy_of(last.factor(k), es.weights().factor(k))
-                    })
-                    .collect(),
-            ),
+        // Per layer s and factor k, the lowest weighted entropy the agent's belief about k
+        // reaches after s: at best, what the human can still learn about k (no bound when the
+        // plan ends).
+        let factors = layout.num_factors();
+        let targets: Option<Vec<f64>> = match (self.mode, entropy_form) {
+            (PlanMode::Pruned { .. }, Some(es)) => {
+                let steps = problem.trajectory.len();
+                let mut t = vec![f64::INFINITY; steps * factors];
+                for s in (0..steps.saturating_sub(1)).rev() {
+                    let next = &problem.trajectory[s + 1];
+                    for k in 0..factors {
+                        let e = es.weights().factor_weight(k)
+                            * weighted_entropy_of(next.factor(k), es.weights().factor(k));
+                        let later = if s + 2 < steps {
+                            t[(s + 1) * factors + k]
+                        } else {
+                            f64::INFINITY
+                        };
+                        t[s * factors + k] = e.min(later);
+                    }
+                }
+                Some(t)
+            }
             _ => None,
         };
 
@@ -116,11 +130,13 @@ impl InfoPlanner {
         };
         self.layers_back.clear();
         self.current.clear();
-        self.current.beliefs.extend_from_slice(problem.start.as_flat());
+        self.current
+            .beliefs
+            .extend_from_slice(problem.start.as_flat());
         self.current.g.push(0.0);
-        self.current.entropy.push(
-            entropy_form.map_or(0.0, |es| es.entropy_flat(problem.start.as_flat())),
-        );
+        self.current
+            .entropy
+            .push(entropy_form.map_or(0.0, |es| es.entropy_flat(problem.start.as_flat())));
         self.current.given.push(history && problem.previous_given);
 
         for (t, agent) in problem.trajectory.iter().enumerate() {
@@ -133,7 +149,9 @@ impl InfoPlanner {
                 score: problem.score,
                 infos: problem.infos,
                 marginals: &self.marginals,
-                targets: targets.as_deref(),
+                targets: targets
+                    .as_deref()
+                    .map(|all| &all[t * factors..(t + 1) * factors]),
             };
             let n_nodes = self.current.len();
             self.candidates
@@ -223,12 +241,38 @@ impl InfoPlanner {
         let mut back = Vec::new();
         let mut seen: HashMap<(u64, bool), u32> = HashMap::new();
         self.child.resize(width, 0.0);
+        // With a history-based score, half the beam is reserved for each history bit, so
+        // nodes that may give information next step without the repeat penalty survive.
+        let per_bit = if exact || !problem.score.uses_history() {
+            limit
+        } else {
+            limit.div_ceil(2)
+        };
+        let mut kept_by_bit = [0usize; 2];
+        // In pruned mode with the optimistic estimate on, the first part of the beam goes by
+        // path score plus estimate and the rest by path score alone, so that a misleading
+        // estimate cannot empty the beam of the best paths so far.
+        let by_estimate = if exact || self.ordered.iter().all(|c| c.priority == c.total) {
+            limit
+        } else {
+            limit - limit / 2
+        };
+        let mut switched = by_estimate == limit;
         for idx in 0..self.ordered.len() {
+            if !switched && self.next.len() == by_estimate {
+                self.ordered[idx..].par_sort_unstable_by(compare_total);
+                sorted = self.ordered.len();
+                switched = true;
+            }
             if idx == sorted {
                 self.ordered[sorted..].par_sort_unstable_by(compare);
                 sorted = self.ordered.len();
             }
             let c = self.ordered[idx];
+            if kept_by_bit[c.given as usize] == per_bit && self.next.len() < limit {
+                stats.pruned += 1;
+                continue;
+            }
             if self.next.len() == limit {
                 if exact {
                     return Err(CoreError::NodeLimit { limit, t });
@@ -272,6 +316,7 @@ impl InfoPlanner {
             self.next.entropy.push(c.entropy);
             self.next.given.push(c.given);
             back.push((c.node, c.key));
+            kept_by_bit[c.given as usize] += 1;
             stats.nodes += 1;
         }
         Ok(back)
@@ -282,6 +327,14 @@ impl InfoPlanner {
 fn compare(a: &Candidate, b: &Candidate) -> Ordering {
     b.priority
         .total_cmp(&a.priority)
+        .then(a.node.cmp(&b.node))
+        .then(a.key.cmp(&b.key))
+}
+
+/// The same order on path score alone.
+fn compare_total(a: &Candidate, b: &Candidate) -> Ordering {
+    b.total
+        .total_cmp(&a.total)
         .then(a.node.cmp(&b.node))
         .then(a.key.cmp(&b.key))
 }

@@ -1,0 +1,339 @@
+//! One tester runs every planning path on the same random tiny problems and compares:
+//! brute force = exact = parallel exact (1, 2, 8 threads) = exact through the generic
+//! (batched) score path, and pruned reaches at least 99% of exact.
+
+use infogive_core::planner::{InfoPlan, InfoPlanner, PlanMode, PlanProblem, brute_force};
+use infogive_core::prelude::*;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// The paper's score, but hiding its closed form so the planner takes the generic path.
+struct Opaque(EntropyScore);
+
+impl Score for Opaque {
+    fn score(&self, input: &ScoreInput<'_>) -> f64 {
+        self.0.score(input)
+    }
+    fn uses_history(&self) -> bool {
+        self.0.uses_history()
+    }
+}
+
+struct Instance {
+    start: FactoredBelief,
+    trajectory: Vec<FactoredBelief>,
+    infos: InfoSpace,
+    score: EntropyScore,
+    forward: SymmetricNoise,
+}
+
+fn random_dist(rng: &mut ChaCha8Rng, n: usize) -> Vec<f64> {
+    let mut v: Vec<f64> = (0..n)
+        .map(|_| {
+            if rng.random_bool(0.3) {
+                0.0
+            } else {
+                rng.random::<f64>()
+            }
+        })
+        .collect();
+    if v.iter().sum::<f64>() == 0.0 {
+        v[rng.random_range(0..n)] = 1.0;
+    }
+    let s: f64 = v.iter().sum();
+    v.iter_mut().for_each(|x| *x /= s);
+    v
+}
+
+/// Like [`instance`], but τ_{B_A} comes from a Bayes-filter agent, as in both domains: a true
+/// state is drawn, and at each step the agent may observe one factor: a negative
+/// observation rules a value out, a positive one reveals the factor's true value.
+fn filtered_instance(seed: u64, max_t: usize) -> Instance {
+    let mut i = instance(seed, max_t);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+    let layout = i.start.layout().clone();
+    let truth: Vec<usize> = (0..layout.num_factors())
+        .map(|k| rng.random_range(0..layout.size(k)))
+        .collect();
+    let mut current: Vec<Vec<f64>> = (0..layout.num_factors())
+        .map(|k| vec![1.0 / layout.size(k) as f64; layout.size(k)])
+        .collect();
+    for b in i.trajectory.iter_mut() {
+        if rng.random_bool(0.7) {
+            let k = rng.random_range(0..layout.num_factors());
+            let v = rng.random_range(0..layout.size(k));
+            if v == truth[k] {
+                current[k]
+                    .iter_mut()
+                    .enumerate()
+                    .for_each(|(u, p)| *p = if u == v { 1.0 } else { 0.0 });
+            } else {
+                current[k][v] = 0.0;
+                let s: f64 = current[k].iter().sum();
+                current[k].iter_mut().for_each(|p| *p /= s);
+            }
+        }
+        *b = FactoredBelief::from_factors(&current, "agent").unwrap();
+    }
+    i
+}
+
+fn instance(seed: u64, max_t: usize) -> Instance {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let factors = rng.random_range(1..=2);
+    let sizes: Vec<usize> = (0..factors).map(|_| rng.random_range(2..=3)).collect();
+    let layout = Layout::new(&sizes).unwrap();
+    let start = if rng.random_bool(0.5) {
+        FactoredBelief::uniform(layout.clone())
+    } else {
+        let f: Vec<Vec<f64>> = sizes.iter().map(|&n| random_dist(&mut rng, n)).collect();
+        FactoredBelief::from_factors(&f, "start").unwrap()
+    };
+    let t_len = rng.random_range(1..=max_t);
+    // A trajectory that sharpens over time, like an agent that searches.
+    let mut trajectory = Vec::new();
+    let mut current: Vec<Vec<f64>> = sizes.iter().map(|&n| random_dist(&mut rng, n)).collect();
+    for _ in 0..t_len {
+        if rng.random_bool(0.5) {
+            let k = rng.random_range(0..factors);
+            current[k] = random_dist(&mut rng, sizes[k]);
+        }
+        trajectory.push(FactoredBelief::from_factors(&current, "agent").unwrap());
+    }
+    let palette = [0.5, 1.0, 5.0, 10.0];
+    let w: Vec<Vec<f64>> = sizes
+        .iter()
+        .map(|&n| (0..n).map(|_| palette[rng.random_range(0..4)]).collect())
+        .collect();
+    let f = [GainFn::Identity, GainFn::Square, GainFn::Log][rng.random_range(0..3)];
+    let params = ScoreParams {
+        f,
+        threshold: [0.1, 0.5, 1.0][rng.random_range(0..3)],
+        repeat_penalty: if rng.random_bool(0.3) { 2.0 } else { 0.0 },
+        ..ScoreParams::default()
+    };
+    let score = EntropyScore::new(Weights::new(&w, None).unwrap(), params).unwrap();
+    let infos = InfoSpace::is_and_is_not(
+        &layout,
+        |k| (0..sizes[k]).collect(),
+        |is, k, v| format!("{}({v}, {k})", if is { "Is" } else { "IsNot" }),
+    )
+    .unwrap();
+    let forward = SymmetricNoise::new([0.0, 0.05][rng.random_range(0..2)]).unwrap();
+    Instance {
+        start,
+        trajectory,
+        infos,
+        score,
+        forward,
+    }
+}
+
+fn problem<'a>(i: &'a Instance, score: &'a dyn Score) -> PlanProblem<'a> {
+    PlanProblem {
+        forward: &i.forward,
+        score,
+        start: &i.start,
+        trajectory: &i.trajectory,
+        infos: &i.infos,
+        previous_given: false,
+    }
+}
+
+fn with_threads<T: Send>(n: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
+/// Replays a plan through the human model and sums the true scores.
+fn replay(i: &Instance, plan: &InfoPlan) -> f64 {
+    let mut b = i.start.clone();
+    let mut prev = false;
+    let mut total = 0.0;
+    for (t, choice) in plan.infos.iter().enumerate() {
+        let upd = choice.map(|j| (i.infos.get(j), i.infos.get(j).marginal(&i.trajectory[t])));
+        let after = human_update(&i.forward, &b, upd);
+        total += i.score.score(&ScoreInput {
+            before: b.as_flat(),
+            after: after.as_flat(),
+            given: choice.is_some(),
+            previous_given: prev,
+        });
+        prev = choice.is_some();
+        b = after;
+    }
+    total
+}
+
+const EXACT: PlanMode = PlanMode::Exact {
+    max_nodes: 1_000_000,
+};
+
+#[test]
+fn brute_force_equals_exact_equals_parallel_exact_equals_generic() {
+    for seed in 0..120 {
+        let i = instance(seed, 4);
+        let brute = brute_force(&problem(&i, &i.score));
+        let exact: Vec<InfoPlan> = [1, 2, 8]
+            .iter()
+            .map(|&n| {
+                with_threads(n, || {
+                    InfoPlanner::new(EXACT)
+                        .plan(&problem(&i, &i.score))
+                        .unwrap()
+                })
+            })
+            .collect();
+        let opaque = Opaque(i.score.clone());
+        let generic = InfoPlanner::new(EXACT).plan(&problem(&i, &opaque)).unwrap();
+        let tol = 1e-9 * brute.score.abs().max(1.0);
+        assert!(
+            (exact[0].score - brute.score).abs() < tol,
+            "seed {seed}: exact {} brute {}",
+            exact[0].score,
+            brute.score
+        );
+        assert!(
+            (generic.score - brute.score).abs() < tol,
+            "seed {seed}: generic {} brute {}",
+            generic.score,
+            brute.score
+        );
+        // The planner's claimed score is what the plan really earns.
+        assert!(
+            (replay(&i, &exact[0]) - exact[0].score).abs() < tol,
+            "seed {seed}: replay"
+        );
+        assert!(
+            (replay(&i, &generic) - generic.score).abs() < tol,
+            "seed {seed}: generic replay"
+        );
+        for e in &exact[1..] {
+            assert_eq!(
+                e.infos, exact[0].infos,
+                "seed {seed}: plan differs with threads"
+            );
+            assert_eq!(
+                e.score.to_bits(),
+                exact[0].score.to_bits(),
+                "seed {seed}: score bits differ"
+            );
+            assert_eq!(
+                (e.stats.nodes, e.stats.edges, e.stats.merged),
+                (
+                    exact[0].stats.nodes,
+                    exact[0].stats.edges,
+                    exact[0].stats.merged
+                )
+            );
+        }
+    }
+}
+
+#[test]
+fn pruned_reaches_99_percent_of_exact() {
+    let mut worst: f64 = 1.0;
+    for seed in 1000..1300 {
+        let i = filtered_instance(seed, 8);
+        let exact = InfoPlanner::new(EXACT)
+            .plan(&problem(&i, &i.score))
+            .unwrap();
+        let pruned = InfoPlanner::new(PlanMode::default())
+            .plan(&problem(&i, &i.score))
+            .unwrap();
+        assert!((replay(&i, &pruned) - pruned.score).abs() < 1e-9 * pruned.score.abs().max(1.0));
+        assert!(
+            pruned.score <= exact.score + 1e-9 * exact.score.abs().max(1.0),
+            "seed {seed}: pruned beats exact"
+        );
+        // Scores can be negative or near zero; compare on the gap relative to the scale of
+        // the problem (the exact score or, near zero, one below-threshold penalty).
+        let scale = exact.score.abs().max(10.0);
+        let ratio = 1.0 - (exact.score - pruned.score) / scale;
+        worst = worst.min(ratio);
+        assert!(
+            ratio >= 0.99,
+            "seed {seed}: pruned {} exact {} ({ratio})",
+            pruned.score,
+            exact.score
+        );
+    }
+    eprintln!("worst pruned/exact ratio: {worst}");
+}
+
+/// On adversarial trajectories (beliefs that jump at random, which no Bayes filter makes)
+/// the beam's estimate can mislead; it must still reach 99% of exact on average and 90%
+/// on every instance.
+#[test]
+fn pruned_is_robust_on_adversarial_trajectories() {
+    let mut sum = 0.0;
+    let n = 300;
+    for seed in 1000..1000 + n {
+        let i = instance(seed, 6);
+        let exact = InfoPlanner::new(EXACT)
+            .plan(&problem(&i, &i.score))
+            .unwrap();
+        let pruned = InfoPlanner::new(PlanMode::default())
+            .plan(&problem(&i, &i.score))
+            .unwrap();
+        let ratio = 1.0 - (exact.score - pruned.score) / exact.score.abs().max(10.0);
+        assert!(
+            ratio >= 0.9,
+            "seed {seed}: pruned {} exact {}",
+            pruned.score,
+            exact.score
+        );
+        sum += ratio;
+    }
+    let mean = sum / n as f64;
+    assert!(mean >= 0.99, "mean ratio {mean}");
+}
+
+#[test]
+fn pruned_is_deterministic_across_thread_counts() {
+    for seed in 0..30 {
+        let i = instance(seed, 8);
+        let plans: Vec<InfoPlan> = [1, 2, 8]
+            .iter()
+            .map(|&n| {
+                with_threads(n, || {
+                    InfoPlanner::new(PlanMode::Pruned { beam_width: 4 })
+                        .plan(&problem(&i, &i.score))
+                        .unwrap()
+                })
+            })
+            .collect();
+        for p in &plans[1..] {
+            assert_eq!(p.infos, plans[0].infos);
+            assert_eq!(p.score.to_bits(), plans[0].score.to_bits());
+        }
+    }
+}
+
+#[test]
+fn exact_node_limit_is_an_error_not_a_panic() {
+    let i = instance(7, 6);
+    let r = InfoPlanner::new(PlanMode::Exact { max_nodes: 1 }).plan(&problem(&i, &i.score));
+    match r {
+        Err(CoreError::NodeLimit { limit: 1, .. }) | Ok(_) => {}
+        Err(e) => panic!("unexpected {e}"),
+    }
+}
+
+#[test]
+fn mismatched_trajectory_is_rejected() {
+    let i = instance(3, 3);
+    let wrong = vec![FactoredBelief::uniform(Layout::uniform(5, 7).unwrap())];
+    let p = PlanProblem {
+        trajectory: &wrong,
+        ..problem(&i, &i.score)
+    };
+    let err = InfoPlanner::new(EXACT).plan(&p).unwrap_err();
+    assert!(
+        err.to_string().contains("agent_belief_trajectory[0]"),
+        "{err}"
+    );
+}
