@@ -34,7 +34,9 @@ pub mod entropy;
 mod error;
 pub mod human;
 pub mod info;
+pub mod observer;
 pub mod planner;
+pub mod runner;
 pub mod score;
 
 pub use error::{CoreError, Result};
@@ -47,5 +49,8 @@ pub mod prelude {
     pub use crate::error::{CoreError, Result};
     pub use crate::human::{ForwardModel, SymmetricNoise, human_update, jeffrey_update};
     pub use crate::info::{InfoSpace, Information};
+    pub use crate::observer::{EpisodeSummary, NoObserver, Observer};
+    pub use crate::planner::{InfoPlan, InfoPlanner, PlanMode, PlanProblem};
+    pub use crate::runner::{EpisodeConfig, Human, InfoAgent, KnownScore, run_episode};
     pub use crate::score::{EntropyScore, GainFn, Score, ScoreInput, ScoreParams};
 }

@@ -316,7 +316,7 @@ fn expand_generic(
         previous_given,
         &mut s.row_scores,
     );
-    for i in 0..count {
+    for (i, slot) in out.iter_mut().enumerate().take(count) {
         let score = s.row_scores[i];
         let score = if score.is_finite() {
             score
@@ -324,7 +324,7 @@ fn expand_generic(
             f64::MIN / 4.0
         };
         let total = g + score;
-        out[i] = Candidate {
+        *slot = Candidate {
             total,
             priority: total,
             entropy: 0.0,

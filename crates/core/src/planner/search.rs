@@ -366,14 +366,14 @@ fn hash_belief(b: &[f64]) -> u64 {
 fn check_problem(problem: &PlanProblem<'_>, mode: PlanMode) -> Result<()> {
     let layout = problem.start.layout();
     match mode {
-        PlanMode::Exact { max_nodes } if max_nodes == 0 => {
+        PlanMode::Exact { max_nodes: 0 } => {
             return Err(CoreError::OutOfRange {
                 name: "max_nodes".into(),
                 found: "0".into(),
                 allowed: ">= 1".into(),
             });
         }
-        PlanMode::Pruned { beam_width } if beam_width == 0 => {
+        PlanMode::Pruned { beam_width: 0 } => {
             return Err(CoreError::OutOfRange {
                 name: "beam_width".into(),
                 found: "0".into(),
