@@ -29,6 +29,10 @@ pub(crate) struct Candidate {
     pub key: u32,
     /// Whether the edge gives information (the child's history bit).
     pub given: bool,
+    /// The marginal sent (2 for null, so null sorts first): among equal scores the planner
+    /// prefers the information the agent believes more, so it says `NotAt(T3, L)` with
+    /// probability 1 rather than the equivalent `At(T3, L)` with probability 0.
+    pub marginal: f64,
 }
 
 /// The per-layer facts every node's expansion shares.
@@ -171,6 +175,7 @@ fn expand_entropy(
     }
     let mut n = 0;
     let mut edges = 0u64;
+    let marginals = ctx.marginals;
     let mut push =
         |out: &mut [Candidate], total: f64, h: f64, entropy: f64, key: u32, given: bool| {
             out[n] = Candidate {
@@ -180,6 +185,11 @@ fn expand_entropy(
                 node,
                 key,
                 given,
+                marginal: if key == NULL_KEY {
+                    2.0
+                } else {
+                    marginals[key as usize - 1]
+                },
             };
             n += 1;
         };
@@ -331,6 +341,11 @@ fn expand_generic(
             node,
             key: s.row_keys[i],
             given: s.row_given[i],
+            marginal: if s.row_keys[i] == NULL_KEY {
+                2.0
+            } else {
+                ctx.marginals[s.row_keys[i] as usize - 1]
+            },
         };
     }
     (count, count as u64)

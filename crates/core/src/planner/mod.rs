@@ -16,8 +16,9 @@
 //!   entropy, found in closed form from per-node sums (two logarithms per edge).
 //!
 //! Ties break by a documented order: higher path score first, then the lower parent node
-//! index (parents are themselves in this order), then null before informations, and
-//! informations in information-space order. The order does not depend on the thread count,
+//! index (parents are themselves in this order), then null before informations, then the
+//! information with the higher marginal (so the agent says `NotAt(T3, L)` with probability 1
+//! rather than the equivalent `At(T3, L)` with probability 0), then information-space order. The order does not depend on the thread count,
 //! so plans are bit-for-bit the same with any number of threads.
 
 mod brute;

@@ -323,11 +323,13 @@ impl InfoPlanner {
     }
 }
 
-/// The documented total order: priority descending, then parent node, then key (null first).
+/// The documented total order: priority descending, then parent node, then the marginal
+/// sent descending (null first), then information index.
 fn compare(a: &Candidate, b: &Candidate) -> Ordering {
     b.priority
         .total_cmp(&a.priority)
         .then(a.node.cmp(&b.node))
+        .then(b.marginal.total_cmp(&a.marginal))
         .then(a.key.cmp(&b.key))
 }
 
@@ -336,6 +338,7 @@ fn compare_total(a: &Candidate, b: &Candidate) -> Ordering {
     b.total
         .total_cmp(&a.total)
         .then(a.node.cmp(&b.node))
+        .then(b.marginal.total_cmp(&a.marginal))
         .then(a.key.cmp(&b.key))
 }
 
