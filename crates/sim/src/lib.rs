@@ -30,4 +30,3 @@
 #![warn(missing_docs)]
 
 pub mod gridworld;
-pub mod zones;
