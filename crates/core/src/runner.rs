@@ -5,7 +5,9 @@ use crate::domain::Domain;
 use crate::error::Result;
 use crate::human::{ForwardModel, human_update};
 use crate::info::InfoSpace;
-use crate::observer::{EpisodeStart, EpisodeSummary, Observer, PlanRecord, StepRecord, TrainRecord};
+use crate::observer::{
+    EpisodeStart, EpisodeSummary, Observer, PlanRecord, StepRecord, TrainRecord,
+};
 use crate::planner::{InfoPlanner, PlanMode, PlanProblem};
 use crate::score::{Score, ScoreInput};
 use std::collections::VecDeque;
@@ -183,15 +185,35 @@ pub fn run_episode<D: Domain>(
     };
 
     replan(
-        domain, &belief, &human_belief, false, false, 0, "start", agent, &mut actions,
-        &mut planned_infos, &mut summary, observer,
+        domain,
+        &belief,
+        &human_belief,
+        false,
+        false,
+        0,
+        "start",
+        agent,
+        &mut actions,
+        &mut planned_infos,
+        &mut summary,
+        observer,
     )?;
     let mut t = 0;
     while t < config.step_cap && !domain.is_done() {
         if actions.is_empty() {
             replan(
-                domain, &belief, &human_belief, previous_given, false, t, "exhausted", agent,
-                &mut actions, &mut planned_infos, &mut summary, observer,
+                domain,
+                &belief,
+                &human_belief,
+                previous_given,
+                false,
+                t,
+                "exhausted",
+                agent,
+                &mut actions,
+                &mut planned_infos,
+                &mut summary,
+                observer,
             )?;
             if actions.is_empty() {
                 break;
@@ -206,8 +228,18 @@ pub fn run_episode<D: Domain>(
         let mut planned = planned_infos.pop_front().flatten();
         if domain.violates(&predicted, &outcome.observation) && !domain.is_done() {
             replan(
-                domain, &belief, &human_belief, previous_given, true, t, "observation", agent,
-                &mut actions, &mut planned_infos, &mut summary, observer,
+                domain,
+                &belief,
+                &human_belief,
+                previous_given,
+                true,
+                t,
+                "observation",
+                agent,
+                &mut actions,
+                &mut planned_infos,
+                &mut summary,
+                observer,
             )?;
             planned = planned_infos.pop_front().flatten();
         }

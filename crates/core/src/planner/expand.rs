@@ -57,6 +57,8 @@ pub(crate) struct Scratch {
     factor_weighted_log: Vec<f64>,
     factor_entropy: Vec<f64>,
     factor_mass: Vec<f64>,
+    factor_stamp: Vec<u32>,
+    stamp: u32,
     edge_factor: Vec<f64>,
     rows: Vec<f64>,
     row_given: Vec<bool>,
@@ -75,6 +77,8 @@ impl Scratch {
             factor_weighted_log: vec![0.0; f],
             factor_entropy: vec![0.0; f],
             factor_mass: vec![0.0; f],
+            factor_stamp: vec![0; f],
+            stamp: 0,
             edge_factor: Vec::new(),
             rows: Vec::new(),
             row_given: Vec::new(),
@@ -104,6 +108,28 @@ fn x_ln_x(x: f64) -> f64 {
     if x > 0.0 { x * x.ln() } else { 0.0 }
 }
 
+/// Fills the per-entry terms and per-factor sums of factor `k` of the forwarded belief and
+/// returns its weighted entropy.
+fn prepare_factor(es: &EntropyScore, w: &[f64], layout: &Layout, s: &mut Scratch, k: usize) -> f64 {
+    let r = layout.range(k);
+    let (mut wsum, mut wlog, mut mass) = (0.0, 0.0, 0.0);
+    for i in r {
+        let p = s.forwarded[i];
+        let a = w[i] * p;
+        let e = w[i] * x_ln_x(p);
+        s.weighted[i] = a;
+        s.weighted_log[i] = e;
+        wsum += a;
+        wlog += e;
+        mass += p;
+    }
+    s.factor_weighted[k] = wsum;
+    s.factor_weighted_log[k] = wlog;
+    s.factor_mass[k] = mass;
+    s.factor_stamp[k] = s.stamp;
+    -es.weights().factor_weight(k) * wlog
+}
+
 #[inline]
 fn potential(score: &EntropyScore, remaining: f64) -> f64 {
     let p = score.params();
@@ -123,13 +149,24 @@ pub(crate) fn expand_node(
     node: u32,
     belief: &[f64],
     entropy: f64,
+    factor_entropy: &[f64],
     g: f64,
     previous_given: bool,
     out: &mut [Candidate],
 ) -> (usize, u64) {
     forward_into(ctx.layout, ctx.forward, belief, &mut scratch.forwarded);
     match ctx.score.entropy_form() {
-        Some(es) => expand_entropy(ctx, es, scratch, node, entropy, g, previous_given, out),
+        Some(es) => expand_entropy(
+            ctx,
+            es,
+            scratch,
+            node,
+            entropy,
+            factor_entropy,
+            g,
+            previous_given,
+            out,
+        ),
         None => expand_generic(ctx, scratch, node, belief, g, previous_given, out),
     }
 }
@@ -143,34 +180,45 @@ fn forwarded_mass(ctx: &LayerContext<'_>, forwarded: &[f64], j: usize) -> f64 {
 }
 
 #[allow(clippy::too_many_arguments)]
+#[allow(clippy::needless_range_loop)] // `prepare_factor` needs the scratch, not a borrow of it
 fn expand_entropy(
     ctx: &LayerContext<'_>,
     es: &EntropyScore,
     s: &mut Scratch,
     node: u32,
     entropy_before: f64,
+    factor_entropy_before: &[f64],
     g: f64,
     previous_given: bool,
     out: &mut [Candidate],
 ) -> (usize, u64) {
     let layout = ctx.layout;
     let w = es.weights().as_flat();
-    for (i, &p) in s.forwarded.iter().enumerate() {
-        s.weighted[i] = w[i] * p;
-        s.weighted_log[i] = w[i] * x_ln_x(p);
+    let identity = ctx.forward.is_identity();
+    // Per-factor sums are computed lazily, only for factors some information changes; with
+    // an identity T_H the other factors' entropies come from the node as they are.
+    s.stamp = s.stamp.wrapping_add(1);
+    if s.stamp == 0 {
+        s.factor_stamp.iter_mut().for_each(|x| *x = 0);
+        s.stamp = 1;
     }
     let mut forwarded_entropy = 0.0;
-    let mut h_forwarded = 0.0;
     for k in 0..layout.num_factors() {
-        let r = layout.range(k);
-        s.factor_weighted[k] = s.weighted[r.clone()].iter().sum();
-        s.factor_mass[k] = s.forwarded[r.clone()].iter().sum();
-        s.factor_weighted_log[k] = s.weighted_log[r].iter().sum();
-        let ent = -es.weights().factor_weight(k) * s.factor_weighted_log[k];
+        let ent = if identity {
+            factor_entropy_before[k]
+        } else {
+            prepare_factor(es, w, layout, s, k)
+        };
         s.factor_entropy[k] = ent;
         forwarded_entropy += ent;
-        if let Some(t) = ctx.targets {
-            h_forwarded += potential(es, ent - t[k]);
+    }
+    if identity {
+        forwarded_entropy = entropy_before;
+    }
+    let mut h_forwarded = 0.0;
+    if let Some(t) = ctx.targets {
+        for (&e, &target) in s.factor_entropy.iter().zip(t) {
+            h_forwarded += potential(es, e - target);
         }
     }
     let mut n = 0;
@@ -209,17 +257,22 @@ fn expand_entropy(
         let k = info.factor;
         let base = layout.range(k).start;
         let mut m = 0.0;
-        let mut wh = 0.0;
-        let mut eh = 0.0;
         for &v in &info.values {
             m += s.forwarded[base + v];
-            wh += s.weighted[base + v];
-            eh += s.weighted_log[base + v];
         }
         let q = ctx.marginals[j];
         if (q - m).abs() <= IDENTITY_TOLERANCE {
             silent.get_or_insert(j as u32);
             continue;
+        }
+        if s.factor_stamp[k] != s.stamp {
+            prepare_factor(es, w, layout, s, k);
+        }
+        let mut wh = 0.0;
+        let mut eh = 0.0;
+        for &v in &info.values {
+            wh += s.weighted[base + v];
+            eh += s.weighted_log[base + v];
         }
         let rest = s.factor_mass[k] - m;
         let factor_entropy = if m > CLOSED_FORM_MIN_MASS && rest > CLOSED_FORM_MIN_MASS {

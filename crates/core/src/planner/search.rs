@@ -6,6 +6,7 @@ use crate::belief::Layout;
 use crate::entropy::weighted_entropy_of;
 use crate::error::{CoreError, Result};
 use crate::human::jeffrey_update;
+use crate::score::EntropyScore;
 use rayon::prelude::*;
 use std::cmp::Ordering;
 use std::collections::HashMap;
@@ -18,6 +19,8 @@ struct Layer {
     beliefs: Vec<f64>,
     g: Vec<f64>,
     entropy: Vec<f64>,
+    /// Per node, per factor weighted entropy (entropy-form scores only).
+    factor_entropy: Vec<f64>,
     given: Vec<bool>,
 }
 
@@ -26,6 +29,7 @@ impl Layer {
         self.beliefs.clear();
         self.g.clear();
         self.entropy.clear();
+        self.factor_entropy.clear();
         self.given.clear();
     }
     fn len(&self) -> usize {
@@ -134,9 +138,19 @@ impl InfoPlanner {
             .beliefs
             .extend_from_slice(problem.start.as_flat());
         self.current.g.push(0.0);
-        self.current
-            .entropy
-            .push(entropy_form.map_or(0.0, |es| es.entropy_flat(problem.start.as_flat())));
+        if let Some(es) = entropy_form {
+            push_factor_entropies(
+                es,
+                &layout,
+                problem.start.as_flat(),
+                &mut self.current.factor_entropy,
+            );
+            self.current
+                .entropy
+                .push(self.current.factor_entropy.iter().sum());
+        } else {
+            self.current.entropy.push(0.0);
+        }
         self.current.given.push(history && problem.previous_given);
 
         for (t, agent) in problem.trajectory.iter().enumerate() {
@@ -171,6 +185,10 @@ impl InfoPlanner {
                             i as u32,
                             &current.beliefs[i * width..(i + 1) * width],
                             current.entropy[i],
+                            current
+                                .factor_entropy
+                                .get(i * factors..(i + 1) * factors)
+                                .unwrap_or(&[]),
                             current.g[i],
                             current.given[i],
                             out,
@@ -192,7 +210,12 @@ impl InfoPlanner {
                 PlanMode::Exact { max_nodes } => (max_nodes, true),
                 PlanMode::Pruned { beam_width } => (beam_width, false),
             };
-            let sorted = order_candidates(&mut self.ordered, keep.0, keep.1);
+            let sorted = if keep.1 {
+                full_order(&mut self.ordered, compare);
+                self.ordered.len()
+            } else {
+                partial_order(&mut self.ordered, keep.0.saturating_mul(8).max(64), compare)
+            };
             let back = self.select(&layout, problem, keep, sorted, t, &mut stats)?;
             self.layers_back.push(back);
             std::mem::swap(&mut self.current, &mut self.next);
@@ -258,14 +281,16 @@ impl InfoPlanner {
             limit - limit / 2
         };
         let mut switched = by_estimate == limit;
+        let mut cmp: fn(&Candidate, &Candidate) -> Ordering = compare;
         for idx in 0..self.ordered.len() {
             if !switched && self.next.len() == by_estimate {
-                self.ordered[idx..].par_sort_unstable_by(compare_total);
-                sorted = self.ordered.len();
+                cmp = compare_total;
+                let head = (limit - by_estimate).saturating_mul(8).max(64);
+                sorted = idx + partial_order(&mut self.ordered[idx..], head, cmp);
                 switched = true;
             }
             if idx == sorted {
-                self.ordered[sorted..].par_sort_unstable_by(compare);
+                full_order(&mut self.ordered[sorted..], cmp);
                 sorted = self.ordered.len();
             }
             let c = self.ordered[idx];
@@ -313,7 +338,29 @@ impl InfoPlanner {
                 .or_insert(self.next.len() as u32);
             self.next.beliefs.extend_from_slice(&self.child);
             self.next.g.push(c.total);
-            self.next.entropy.push(c.entropy);
+            if let Some(es) = problem.score.entropy_form() {
+                let parent_row = parent * layout.num_factors()..(parent + 1) * layout.num_factors();
+                let start = self.next.factor_entropy.len();
+                if problem.forward.is_identity() {
+                    self.next
+                        .factor_entropy
+                        .extend_from_within_other(&self.current.factor_entropy[parent_row]);
+                    if c.key != NULL_KEY {
+                        let k = problem.infos.get(c.key as usize - 1).factor;
+                        self.next.factor_entropy[start + k] = es.weights().factor_weight(k)
+                            * weighted_entropy_of(
+                                &self.child[layout.range(k)],
+                                es.weights().factor(k),
+                            );
+                    }
+                } else {
+                    push_factor_entropies(es, layout, &self.child, &mut self.next.factor_entropy);
+                }
+                let total = self.next.factor_entropy[start..].iter().sum();
+                self.next.entropy.push(total);
+            } else {
+                self.next.entropy.push(c.entropy);
+            }
             self.next.given.push(c.given);
             back.push((c.node, c.key));
             kept_by_bit[c.given as usize] += 1;
@@ -342,18 +389,54 @@ fn compare_total(a: &Candidate, b: &Candidate) -> Ordering {
         .then(a.key.cmp(&b.key))
 }
 
-/// Sorts the candidates by [`compare`]. In pruned mode with many candidates only the best
-/// `head` are put in order first; returns how many leading entries are sorted. The order of
-/// what is kept is the same as after a full sort.
-fn order_candidates(cands: &mut [Candidate], keep: usize, exact: bool) -> usize {
-    let head = keep.saturating_mul(8).max(64);
-    if !exact && cands.len() > head * 2 {
-        cands.select_nth_unstable_by(head, compare);
-        cands[..head].sort_unstable_by(compare);
+/// Puts the best `head` candidates (by `cmp`) first, in order, and returns how many leading
+/// entries are in order; the rest are all worse than those. What `select` keeps is the same
+/// as after a full sort.
+fn partial_order(
+    cands: &mut [Candidate],
+    head: usize,
+    cmp: fn(&Candidate, &Candidate) -> Ordering,
+) -> usize {
+    if cands.len() > head.saturating_mul(2) {
+        cands.select_nth_unstable_by(head, cmp);
+        cands[..head].sort_unstable_by(cmp);
         head
     } else {
-        cands.par_sort_unstable_by(compare);
+        full_order(cands, cmp);
         cands.len()
+    }
+}
+
+/// Sorts all candidates; in parallel only when there are many.
+fn full_order(cands: &mut [Candidate], cmp: fn(&Candidate, &Candidate) -> Ordering) {
+    if cands.len() > PARALLEL_SORT_MIN {
+        cands.par_sort_unstable_by(cmp);
+    } else {
+        cands.sort_unstable_by(cmp);
+    }
+}
+
+/// Below this many candidates a sequential sort beats rayon's.
+const PARALLEL_SORT_MIN: usize = 50_000;
+
+/// Appends the weighted entropy of every factor of a flat belief.
+fn push_factor_entropies(es: &EntropyScore, layout: &Layout, flat: &[f64], out: &mut Vec<f64>) {
+    for k in 0..layout.num_factors() {
+        out.push(
+            es.weights().factor_weight(k)
+                * weighted_entropy_of(&flat[layout.range(k)], es.weights().factor(k)),
+        );
+    }
+}
+
+/// `Vec::extend_from_slice` for a slice of another vector, as a named helper.
+trait ExtendFromOther {
+    fn extend_from_within_other(&mut self, src: &[f64]);
+}
+
+impl ExtendFromOther for Vec<f64> {
+    fn extend_from_within_other(&mut self, src: &[f64]) {
+        self.extend_from_slice(src);
     }
 }
 

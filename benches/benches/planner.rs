@@ -1,0 +1,118 @@
+//! Planner benchmarks: weighted entropy and the human update by factor size, and the
+//! information planner on grid-sweep instances (N ∈ {4, 6, 10}), pruned and exact, on 1 and
+//! 2 threads. Criterion reports edges scored per second as the throughput.
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use infogive_benches::grid_sweep;
+use infogive_core::planner::{InfoPlanner, PlanMode, PlanProblem};
+use infogive_core::prelude::*;
+use std::hint::black_box;
+
+fn pool(n: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .unwrap()
+}
+
+fn math(c: &mut Criterion) {
+    let mut g = c.benchmark_group("math");
+    for size in [2usize, 5, 20, 100] {
+        let p: Vec<f64> = (0..size).map(|i| (i + 1) as f64).collect();
+        let s: f64 = p.iter().sum();
+        let b = FactoredBelief::from_factors(&[p.iter().map(|x| x / s).collect()], "b").unwrap();
+        let w = Weights::new(&[vec![2.0; size]], None).unwrap();
+        g.throughput(Throughput::Elements(size as u64));
+        g.bench_with_input(
+            BenchmarkId::new("weighted_entropy", size),
+            &size,
+            |bch, _| bch.iter(|| weighted_entropy(black_box(&b), &w)),
+        );
+        let t = SymmetricNoise::new(0.01).unwrap();
+        let info = Information::is_not_value(0, 0, size, "NotAt");
+        g.bench_with_input(BenchmarkId::new("human_update", size), &size, |bch, _| {
+            bch.iter(|| human_update(&t, black_box(&b), Some((&info, 0.9))))
+        });
+    }
+    g.finish();
+}
+
+fn planner(c: &mut Criterion) {
+    let mut g = c.benchmark_group("planner");
+    g.sample_size(10);
+    let forward = SymmetricNoise::new(0.0).unwrap();
+    for (n, m) in [(4, 1), (6, 5), (10, 5)] {
+        let inst = grid_sweep(n, m, 7);
+        let score = inst.score(GainFn::Identity);
+        let problem = PlanProblem {
+            forward: &forward,
+            score: &score,
+            start: &inst.start,
+            trajectory: &inst.trajectory,
+            infos: &inst.infos,
+            previous_given: false,
+        };
+        let mode = PlanMode::default();
+        let edges = InfoPlanner::new(mode).plan(&problem).unwrap().stats.edges;
+        g.throughput(Throughput::Elements(edges));
+        for threads in [1, 2] {
+            let p = pool(threads);
+            let mut planner = InfoPlanner::new(mode);
+            g.bench_function(
+                BenchmarkId::new(format!("pruned_N{n}_M{m}"), format!("{threads}t")),
+                |b| b.iter(|| p.install(|| planner.plan(black_box(&problem)).unwrap())),
+            );
+        }
+    }
+    // Wide layers: a wide beam on the N = 6 sweep (every layer ≥ 10k edges once the beam is
+    // full), and exact search on the first cells of the N = 4 sweep.
+    let inst = grid_sweep(6, 5, 7);
+    let score = inst.score(GainFn::Identity);
+    let problem = PlanProblem {
+        forward: &forward,
+        score: &score,
+        start: &inst.start,
+        trajectory: &inst.trajectory,
+        infos: &inst.infos,
+        previous_given: false,
+    };
+    let wide = PlanMode::Pruned { beam_width: 256 };
+    let edges = InfoPlanner::new(wide).plan(&problem).unwrap().stats.edges;
+    g.throughput(Throughput::Elements(edges));
+    for threads in [1, 2] {
+        let p = pool(threads);
+        let mut planner = InfoPlanner::new(wide);
+        g.bench_function(
+            BenchmarkId::new("beam256_N6_M5", format!("{threads}t")),
+            |b| b.iter(|| p.install(|| planner.plan(black_box(&problem)).unwrap())),
+        );
+    }
+    let inst = grid_sweep(4, 1, 7);
+    let score = inst.score(GainFn::Square);
+    let short = &inst.trajectory[..12];
+    let problem = PlanProblem {
+        forward: &forward,
+        score: &score,
+        start: &inst.start,
+        trajectory: short,
+        infos: &inst.infos,
+        previous_given: false,
+    };
+    let exact = PlanMode::Exact {
+        max_nodes: 2_000_000,
+    };
+    let edges = InfoPlanner::new(exact).plan(&problem).unwrap().stats.edges;
+    g.throughput(Throughput::Elements(edges));
+    for threads in [1, 2] {
+        let p = pool(threads);
+        let mut planner = InfoPlanner::new(exact);
+        g.bench_function(
+            BenchmarkId::new("exact_N4_first12", format!("{threads}t")),
+            |b| b.iter(|| p.install(|| planner.plan(black_box(&problem)).unwrap())),
+        );
+    }
+    g.finish();
+}
+
+criterion_group!(benches, math, planner);
+criterion_main!(benches);

@@ -1,0 +1,35 @@
+//! Plans one grid-sweep instance many times (for profilers): `plan_once N M REPS`.
+use infogive_benches::grid_sweep;
+use infogive_core::planner::{InfoPlanner, PlanMode, PlanProblem};
+use infogive_core::prelude::*;
+
+fn main() {
+    let args: Vec<usize> = std::env::args()
+        .skip(1)
+        .map(|a| a.parse().expect("number"))
+        .collect();
+    let (n, m, reps) = (
+        args.first().copied().unwrap_or(6),
+        args.get(1).copied().unwrap_or(5),
+        args.get(2).copied().unwrap_or(20),
+    );
+    let inst = grid_sweep(n, m, 7);
+    let score = inst.score(GainFn::Identity);
+    let forward = SymmetricNoise::new(0.0).unwrap();
+    let problem = PlanProblem {
+        forward: &forward,
+        score: &score,
+        start: &inst.start,
+        trajectory: &inst.trajectory,
+        infos: &inst.infos,
+        previous_given: false,
+    };
+    let mut planner = InfoPlanner::new(PlanMode::default());
+    let mut times = Vec::new();
+    for _ in 0..reps {
+        let plan = planner.plan(&problem).unwrap();
+        times.push(plan.stats.runtime_s);
+    }
+    times.sort_by(f64::total_cmp);
+    println!("median {:.2} ms", times[times.len() / 2] * 1e3);
+}

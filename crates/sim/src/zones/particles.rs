@@ -1,0 +1,587 @@
+//! The agent's belief B_A: one particle filter per object over its continuous position.
+//!
+//! # Representation
+//! Object identities are known to the agent: every detection names its object, so each
+//! object has its own filter. A particle is an object-centre hypothesis (x, y, z) on some
+//! table's *support region* (the top inset by the object's half size, where a resting
+//! centre can be), z being the resting centre height. All particles live in flat arrays
+//! (`xs`, `ys`, `zs`, `weights`, `zones`), object o owning the slice `o·n .. (o+1)·n`.
+//! Weights are normalized per object. At the start every object's particles are uniform over
+//! the table tops (a table uniformly, since all have the same area, then a point uniformly).
+//!
+//! # Updates (the Bayes filter)
+//! - `Move(p)`: the pose becomes p (motion is deterministic and observed).
+//! - `Detect`, object o **seen** at y: weights × exp(−|x − y|²/(2σ²)) over (x, y) (z is known
+//!   per table), σ = `position_sigma_m`. When the cloud cannot explain the detection (the
+//!   weights vanish, or the ESS falls below `reseed_ess_fraction · n`), the filter is reset
+//!   from the sensor: every particle is drawn from N(y, σ²) and snapped onto the nearest
+//!   support point (the posterior of a locally flat prior).
+//! - `Detect`, object o **not seen**: negative evidence. A particle is *visible* when it is
+//!   inside the view cone, in range, and not occluded; its weight is multiplied by
+//!   `false_negative_rate` (never 0, so no particle is wiped out). Occlusion of a
+//!   hypothetical particle is approximated by the depth image of the observation: the
+//!   particle is occluded when the surface seen at its pixel is nearer than the particle's
+//!   near face, i.e. depth < distance − half size − `depth_tolerance_m` (a discretized ray
+//!   cast to the particle point). A predicted observation has no depth image: nothing but
+//!   the predicted objects occludes.
+//! - `Recover` success on object o: o's particles collapse onto the grasped position (it is
+//!   known to be gone from there; its zone stays known). Failure: negative evidence like a
+//!   detection that saw nothing, with the reach cone and no occlusion (the reach cone holds
+//!   no object centre).
+//!
+//! # Resampling and depletion
+//! After an update, if the effective sample size 1/Σw² is below `resample_ess_fraction · n`
+//! the object's particles are resampled systematically (one uniform offset, n evenly spaced
+//! pointers into the cumulative weights), then jittered by N(0, `jitter_sigma_m`²) in x and
+//! y (clamped to the particle's table). Depletion by negative evidence (an ESS before
+//! resampling below `reseed_ess_fraction · n` on an update that did not see the object) is
+//! handled by re-seeding `reseed_fraction · n` evenly spaced particles: each is the best of
+//! `reseed_tries` uniform draws over the tables, best meaning visible in the fewest of the
+//! cones that failed to see the object so far (the belief keeps those records), so
+//! re-seeded particles are consistent with the negative evidence whenever any draw is.
+
+use crate::zones::config::ZonesConfig;
+use crate::zones::observation::{DepthImage, DetectObservation, RecoveredObject};
+use crate::zones::scene::{Cone, Scene, V3};
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use std::sync::Arc;
+
+/// Which cone an evidence record is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ConeKind {
+    /// The visibility cone (a `Detect`).
+    View,
+    /// The reachability cone (a failed `Recover`).
+    Reach,
+}
+
+/// A cone that saw no sign of some objects: the negative evidence of one step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EvidenceRecord {
+    /// The pose the cone was at.
+    pub pose: usize,
+    /// Which cone.
+    pub cone: ConeKind,
+    /// The depth image (None: nothing occluded).
+    pub depth: Option<Arc<DepthImage>>,
+    /// The objects that were seen (no negative evidence for them), sorted.
+    pub seen: Vec<usize>,
+}
+
+/// The agent's belief: the pose, per-object particle filters, which objects are recovered,
+/// and the negative-evidence records used for re-seeding.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ZonesBelief {
+    pose: usize,
+    n: usize,
+    n_zones: usize,
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    zs: Vec<f64>,
+    weights: Vec<f64>,
+    zones: Vec<u16>,
+    recovered: Vec<bool>,
+    history: Vec<Arc<EvidenceRecord>>,
+}
+
+/// Read-only view of one object's particles.
+#[derive(Debug, Clone, Copy)]
+pub struct ParticleView<'a> {
+    /// x, metres.
+    pub xs: &'a [f64],
+    /// y, metres.
+    pub ys: &'a [f64],
+    /// z (resting centre height), metres.
+    pub zs: &'a [f64],
+    /// Normalized weights.
+    pub weights: &'a [f64],
+    /// The zone (table) of each particle.
+    pub zones: &'a [u16],
+}
+
+impl ParticleView<'_> {
+    /// Effective sample size 1/Σw².
+    pub fn ess(&self) -> f64 {
+        1.0 / self.weights.iter().map(|w| w * w).sum::<f64>()
+    }
+}
+
+/// A point estimate of one object's position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObjectEstimate {
+    /// The mode: the weighted mean of the particles in the heaviest histogram cell
+    /// (`mode_cell_m`) and its 8 neighbours, metres.
+    pub mode_m: V3,
+    /// The mode's zone.
+    pub zone: usize,
+    /// Particle mass within `localize_radius_m` of the mode (horizontal distance).
+    pub mass_near: f64,
+    /// True when `mass_near ≥ localize_mass`.
+    pub localized: bool,
+}
+
+impl ZonesBelief {
+    /// The initial belief: at home (pose 0), `n` particles per object uniform over the tables.
+    pub fn uniform(scene: &Scene, n_objects: usize, n: usize, rng: &mut ChaCha8Rng) -> Self {
+        let total = n_objects * n;
+        let mut b = Self {
+            pose: 0,
+            n,
+            n_zones: scene.n_zones(),
+            xs: Vec::with_capacity(total),
+            ys: Vec::with_capacity(total),
+            zs: vec![scene.object_center_z_m; total],
+            weights: vec![1.0 / n as f64; total],
+            zones: Vec::with_capacity(total),
+            recovered: vec![false; n_objects],
+            history: Vec::new(),
+        };
+        for _ in 0..total {
+            let (zone, x, y) = scene.sample_uniform(rng);
+            b.xs.push(x);
+            b.ys.push(y);
+            b.zones.push(zone as u16);
+        }
+        b
+    }
+
+    /// The current pose index.
+    pub fn pose(&self) -> usize {
+        self.pose
+    }
+
+    /// Number of objects.
+    pub fn n_objects(&self) -> usize {
+        self.recovered.len()
+    }
+
+    /// Particles per object.
+    pub fn particles_per_object(&self) -> usize {
+        self.n
+    }
+
+    /// Object `o`'s particles.
+    pub fn particles(&self, o: usize) -> ParticleView<'_> {
+        let r = o * self.n..(o + 1) * self.n;
+        ParticleView {
+            xs: &self.xs[r.clone()],
+            ys: &self.ys[r.clone()],
+            zs: &self.zs[r.clone()],
+            weights: &self.weights[r.clone()],
+            zones: &self.zones[r],
+        }
+    }
+
+    /// True when object `o` has been recovered.
+    pub fn is_recovered(&self, o: usize) -> bool {
+        self.recovered[o]
+    }
+
+    /// Objects not yet recovered, in order.
+    pub fn unrecovered(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..self.recovered.len()).filter(|&o| !self.recovered[o])
+    }
+
+    /// Per zone, the particle mass of object `o` on that table: B_A(In(o, z)).
+    pub fn zone_masses(&self, o: usize) -> Vec<f64> {
+        let mut m = vec![0.0; self.n_zones];
+        let p = self.particles(o);
+        for (w, &z) in p.weights.iter().zip(p.zones) {
+            m[z as usize] += w;
+        }
+        let s: f64 = m.iter().sum();
+        for x in &mut m {
+            *x /= s;
+        }
+        m
+    }
+
+    /// The negative-evidence records so far.
+    pub fn history(&self) -> &[Arc<EvidenceRecord>] {
+        &self.history
+    }
+
+    /// True when no weight is NaN or infinite and every object's weights sum to 1 (±1e-9).
+    pub fn is_normalized(&self) -> bool {
+        (0..self.n_objects()).all(|o| {
+            let w = self.particles(o).weights;
+            w.iter().all(|x| x.is_finite() && *x >= 0.0)
+                && (w.iter().sum::<f64>() - 1.0).abs() < 1e-9
+        })
+    }
+}
+
+/// The filter's parameters (from a validated config) and its scratch buffers. It owns the
+/// agent-side RNG, separate from the world's.
+#[derive(Debug, Clone)]
+pub(crate) struct ParticleFilter {
+    sigma_m: f64,
+    fnr: f64,
+    depth_tol_m: f64,
+    half_size_m: f64,
+    resample_ess: f64,
+    jitter_m: f64,
+    reseed_ess: f64,
+    reseed_fraction: f64,
+    reseed_tries: usize,
+    mode_cell_m: f64,
+    localize_radius_m: f64,
+    localize_mass: f64,
+    pub(crate) rng: ChaCha8Rng,
+    cum: Vec<f64>,
+    tmp: Vec<f64>,
+    tmp_z: Vec<u16>,
+    anc: Vec<usize>,
+    keys: Vec<(i64, i64, usize)>,
+}
+
+#[inline]
+fn visible(scene: &Scene, rec: &EvidenceRecord, half_size_m: f64, tol_m: f64, p: V3) -> bool {
+    let cone: &Cone = match rec.cone {
+        ConeKind::View => &scene.view,
+        ConeKind::Reach => &scene.reach,
+    };
+    let Some(cp) = cone.project(&scene.poses[rec.pose], p) else {
+        return false;
+    };
+    match &rec.depth {
+        None => true,
+        Some(d) => cp.dist_m - half_size_m <= d.depth_at(cp.u, cp.v) + tol_m,
+    }
+}
+
+impl ParticleFilter {
+    pub(crate) fn new(cfg: &ZonesConfig, rng: ChaCha8Rng) -> Self {
+        Self {
+            sigma_m: cfg.position_sigma_m,
+            fnr: cfg.false_negative_rate,
+            depth_tol_m: cfg.depth_tolerance_m,
+            half_size_m: cfg.object_half_size_m,
+            resample_ess: cfg.resample_ess_fraction,
+            jitter_m: cfg.jitter_sigma_m,
+            reseed_ess: cfg.reseed_ess_fraction,
+            reseed_fraction: cfg.reseed_fraction,
+            reseed_tries: cfg.reseed_tries,
+            mode_cell_m: cfg.mode_cell_m,
+            localize_radius_m: cfg.localize_radius_m,
+            localize_mass: cfg.localize_mass,
+            rng,
+            cum: Vec::new(),
+            tmp: Vec::new(),
+            tmp_z: Vec::new(),
+            anc: Vec::new(),
+            keys: Vec::new(),
+        }
+    }
+
+    /// Is point `p` visible in record `rec` (cone, range, depth image)?
+    pub(crate) fn visible(&self, scene: &Scene, rec: &EvidenceRecord, p: V3) -> bool {
+        visible(scene, rec, self.half_size_m, self.depth_tol_m, p)
+    }
+
+    /// `Move(p)`.
+    pub(crate) fn apply_move(&self, b: &mut ZonesBelief, p: usize) {
+        b.pose = p;
+    }
+
+    /// `Detect` with observation `obs` at the belief's pose.
+    pub(crate) fn apply_detect(
+        &mut self,
+        scene: &Scene,
+        b: &mut ZonesBelief,
+        obs: &DetectObservation,
+    ) {
+        let mut seen: Vec<usize> = obs.seen.iter().map(|d| d.object).collect();
+        seen.sort_unstable();
+        seen.dedup();
+        let rec = Arc::new(EvidenceRecord {
+            pose: b.pose,
+            cone: ConeKind::View,
+            depth: obs.depth.clone(),
+            seen,
+        });
+        b.history.push(rec.clone());
+        for o in 0..b.n_objects() {
+            if b.recovered[o] {
+                continue;
+            }
+            match obs.seen.iter().find(|d| d.object == o) {
+                Some(d) => self.positive(scene, b, o, d.position_m),
+                None => self.negative(scene, b, o, &rec),
+            }
+        }
+    }
+
+    /// `Recover` with its outcome.
+    pub(crate) fn apply_recover(
+        &mut self,
+        scene: &Scene,
+        b: &mut ZonesBelief,
+        recovered: Option<&RecoveredObject>,
+    ) {
+        match recovered {
+            Some(r) => {
+                let o = r.object;
+                if o >= b.n_objects() {
+                    return;
+                }
+                b.recovered[o] = true;
+                let (zone, _, _) = scene.snap(r.position_m[0], r.position_m[1]);
+                let range = o * b.n..(o + 1) * b.n;
+                let w = 1.0 / b.n as f64;
+                for i in range {
+                    b.xs[i] = r.position_m[0];
+                    b.ys[i] = r.position_m[1];
+                    b.zs[i] = r.position_m[2];
+                    b.weights[i] = w;
+                    b.zones[i] = zone as u16;
+                }
+            }
+            None => {
+                let rec = Arc::new(EvidenceRecord {
+                    pose: b.pose,
+                    cone: ConeKind::Reach,
+                    depth: None,
+                    seen: Vec::new(),
+                });
+                b.history.push(rec.clone());
+                for o in 0..b.n_objects() {
+                    if !b.recovered[o] {
+                        self.negative(scene, b, o, &rec);
+                    }
+                }
+            }
+        }
+    }
+
+    fn positive(&mut self, scene: &Scene, b: &mut ZonesBelief, o: usize, y: V3) {
+        let n = b.n;
+        let r = o * n..(o + 1) * n;
+        let inv = 1.0 / (2.0 * self.sigma_m * self.sigma_m);
+        let mut total = 0.0;
+        for i in r.clone() {
+            let d2 = (b.xs[i] - y[0]).powi(2) + (b.ys[i] - y[1]).powi(2);
+            b.weights[i] *= (-d2 * inv).exp();
+            total += b.weights[i];
+        }
+        let reset = if total > 1e-300 && total.is_finite() {
+            let mut s2 = 0.0;
+            for w in &mut b.weights[r.clone()] {
+                *w /= total;
+                s2 += *w * *w;
+            }
+            1.0 / s2 < self.reseed_ess * n as f64
+        } else {
+            true
+        };
+        if reset {
+            // Sensor resetting: the particles come from the detection's likelihood.
+            let w = 1.0 / n as f64;
+            for i in r {
+                let dx: f64 = StandardNormal.sample(&mut self.rng);
+                let dy: f64 = StandardNormal.sample(&mut self.rng);
+                let (zone, x, yy) = scene.snap(y[0] + self.sigma_m * dx, y[1] + self.sigma_m * dy);
+                b.xs[i] = x;
+                b.ys[i] = yy;
+                b.zs[i] = scene.object_center_z_m;
+                b.zones[i] = zone as u16;
+                b.weights[i] = w;
+            }
+        } else {
+            self.maybe_resample(scene, b, o, false);
+        }
+    }
+
+    fn negative(&mut self, scene: &Scene, b: &mut ZonesBelief, o: usize, rec: &EvidenceRecord) {
+        let n = b.n;
+        let mut total = 0.0;
+        let mut changed = false;
+        for i in o * n..(o + 1) * n {
+            if visible(
+                scene,
+                rec,
+                self.half_size_m,
+                self.depth_tol_m,
+                [b.xs[i], b.ys[i], b.zs[i]],
+            ) {
+                b.weights[i] *= self.fnr;
+                changed = true;
+            }
+            total += b.weights[i];
+        }
+        if !changed {
+            return;
+        }
+        for w in &mut b.weights[o * n..(o + 1) * n] {
+            *w /= total;
+        }
+        self.maybe_resample(scene, b, o, true);
+    }
+
+    /// Resample when the ESS is low; after negative evidence, re-seed on depletion.
+    fn maybe_resample(&mut self, scene: &Scene, b: &mut ZonesBelief, o: usize, negative: bool) {
+        let n = b.n;
+        let r = o * n..(o + 1) * n;
+        let ess = 1.0 / b.weights[r.clone()].iter().map(|w| w * w).sum::<f64>();
+        if ess >= self.resample_ess * n as f64 {
+            return;
+        }
+        self.systematic(b, o);
+        self.jitter(scene, b, o);
+        if negative && ess < self.reseed_ess * n as f64 {
+            self.reseed(scene, b, o);
+        }
+    }
+
+    fn systematic(&mut self, b: &mut ZonesBelief, o: usize) {
+        let n = b.n;
+        let base = o * n;
+        self.cum.clear();
+        let mut acc = 0.0;
+        for &w in &b.weights[base..base + n] {
+            acc += w;
+            self.cum.push(acc);
+        }
+        let step = acc / n as f64;
+        let mut pointer = self.rng.random::<f64>() * step;
+        let mut j = 0;
+        self.anc.clear();
+        for _ in 0..n {
+            while j < n - 1 && self.cum[j] < pointer {
+                j += 1;
+            }
+            self.anc.push(j);
+            pointer += step;
+        }
+        for arr in [&mut b.xs, &mut b.ys, &mut b.zs] {
+            self.tmp.clear();
+            self.tmp.extend(self.anc.iter().map(|&a| arr[base + a]));
+            arr[base..base + n].copy_from_slice(&self.tmp);
+        }
+        self.tmp_z.clear();
+        self.tmp_z
+            .extend(self.anc.iter().map(|&a| b.zones[base + a]));
+        b.zones[base..base + n].copy_from_slice(&self.tmp_z);
+        let w = 1.0 / n as f64;
+        b.weights[base..base + n].fill(w);
+    }
+
+    fn jitter(&mut self, scene: &Scene, b: &mut ZonesBelief, o: usize) {
+        if self.jitter_m <= 0.0 {
+            return;
+        }
+        for i in o * b.n..(o + 1) * b.n {
+            let dx: f64 = StandardNormal.sample(&mut self.rng);
+            let dy: f64 = StandardNormal.sample(&mut self.rng);
+            let (x, y) = scene.clamp_to(
+                b.zones[i] as usize,
+                b.xs[i] + self.jitter_m * dx,
+                b.ys[i] + self.jitter_m * dy,
+            );
+            b.xs[i] = x;
+            b.ys[i] = y;
+        }
+    }
+
+    fn reseed(&mut self, scene: &Scene, b: &mut ZonesBelief, o: usize) {
+        let n = b.n;
+        let k = (self.reseed_fraction * n as f64).round() as usize;
+        if k == 0 {
+            return;
+        }
+        let records: Vec<&EvidenceRecord> = b
+            .history
+            .iter()
+            .filter(|r| r.seen.binary_search(&o).is_err())
+            .map(|r| r.as_ref())
+            .collect();
+        for j in 0..k {
+            let i = o * n + ((j as f64 + 0.5) * n as f64 / k as f64) as usize;
+            let mut best = (usize::MAX, 0, 0.0, 0.0);
+            for _ in 0..self.reseed_tries {
+                let (zone, x, y) = scene.sample_uniform(&mut self.rng);
+                let p = [x, y, scene.object_center_z_m];
+                let mut count = 0;
+                for rec in &records {
+                    if visible(scene, rec, self.half_size_m, self.depth_tol_m, p) {
+                        count += 1;
+                        if count >= best.0 {
+                            break;
+                        }
+                    }
+                }
+                if count < best.0 {
+                    best = (count, zone, x, y);
+                    if count == 0 {
+                        break;
+                    }
+                }
+            }
+            b.xs[i] = best.2;
+            b.ys[i] = best.3;
+            b.zs[i] = scene.object_center_z_m;
+            b.zones[i] = best.1 as u16;
+        }
+    }
+
+    /// The mode estimate of object `o` (see [`ObjectEstimate`]).
+    pub(crate) fn estimate(&mut self, scene: &Scene, b: &ZonesBelief, o: usize) -> ObjectEstimate {
+        let p = b.particles(o);
+        let c = self.mode_cell_m;
+        self.keys.clear();
+        for i in 0..p.xs.len() {
+            self.keys.push((
+                (p.xs[i] / c).floor() as i64,
+                (p.ys[i] / c).floor() as i64,
+                i,
+            ));
+        }
+        self.keys.sort_unstable();
+        let mut best = (0i64, 0i64, -1.0f64);
+        let mut k = 0;
+        while k < self.keys.len() {
+            let (kx, ky, _) = self.keys[k];
+            let mut m = 0.0;
+            while k < self.keys.len() && self.keys[k].0 == kx && self.keys[k].1 == ky {
+                m += p.weights[self.keys[k].2];
+                k += 1;
+            }
+            if m > best.2 {
+                best = (kx, ky, m);
+            }
+        }
+        let (bx, by) = (best.0, best.1);
+        let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
+        let mut heaviest = (0usize, -1.0f64);
+        for &(kx, ky, i) in &self.keys {
+            if (kx - bx).abs() <= 1 && (ky - by).abs() <= 1 {
+                let w = p.weights[i];
+                sx += w * p.xs[i];
+                sy += w * p.ys[i];
+                sw += w;
+                if w > heaviest.1 {
+                    heaviest = (i, w);
+                }
+            }
+        }
+        let zone = p.zones[heaviest.0] as usize;
+        let (mx, my) = if sw > 0.0 {
+            scene.clamp_to(zone, sx / sw, sy / sw)
+        } else {
+            (p.xs[heaviest.0], p.ys[heaviest.0])
+        };
+        let r2 = self.localize_radius_m * self.localize_radius_m;
+        let mass_near: f64 = (0..p.xs.len())
+            .filter(|&i| (p.xs[i] - mx).powi(2) + (p.ys[i] - my).powi(2) <= r2)
+            .map(|i| p.weights[i])
+            .sum();
+        ObjectEstimate {
+            mode_m: [mx, my, p.zs[heaviest.0]],
+            zone,
+            mass_near,
+            localized: mass_near >= self.localize_mass,
+        }
+    }
+}

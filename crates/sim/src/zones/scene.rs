@@ -1,0 +1,394 @@
+//! The static scene both sides know: the tables (zones), the candidate sensor poses and the
+//! two cones. The agent knows this map; it does not know where the objects are.
+//!
+//! # Table layout
+//! Table k (zone `Z{k+1}`) sits at angle θ_k = 2πk/N on a ring of radius R around the robot's
+//! base at the origin. Its top is a `table_width_m` × `table_depth_m` rectangle at height
+//! `table_height_m`, the width running along the ring (tangential axis t = (−sin θ, cos θ)),
+//! the depth towards the robot (radial axis r = (cos θ, sin θ)). R is the smallest radius at
+//! which the inner corners of adjacent tables are `table_gap_m` apart in angle terms:
+//! R = max(`min_ring_radius_m`, depth/2 + (width/2 + gap/2) / tan(π/N)) (for N = 2 the
+//! tangent is infinite and R = `min_ring_radius_m`, at least depth/2 + gap/2).
+//!
+//! With the defaults (0.6 m × 0.4 m tables, gap 0.3 m, minimum radius 1 m) R is 1.0 m for
+//! N = 5 and 1.585 m for N = 10.
+
+use crate::zones::ZonesError;
+use crate::zones::config::ZonesConfig;
+use crate::zones::poses::{self, SensorPose};
+use rand::RngExt;
+use serde::Serialize;
+
+pub(crate) type V3 = [f64; 3];
+
+#[inline]
+pub(crate) fn sub(a: V3, b: V3) -> V3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+#[inline]
+pub(crate) fn add(a: V3, b: V3) -> V3 {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+#[inline]
+pub(crate) fn scale(a: V3, s: f64) -> V3 {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+#[inline]
+pub(crate) fn dot(a: V3, b: V3) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+#[inline]
+pub(crate) fn cross(a: V3, b: V3) -> V3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+#[inline]
+pub(crate) fn norm(a: V3) -> f64 {
+    dot(a, a).sqrt()
+}
+#[inline]
+pub(crate) fn normalize(a: V3) -> V3 {
+    scale(a, 1.0 / norm(a))
+}
+
+/// One table: a zone.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Table {
+    /// Centre of the top surface, metres.
+    pub top_center_m: V3,
+    /// Rotation about z, radians: the table's local x axis is the radial direction.
+    pub yaw_rad: f64,
+    /// Half the extent along the ring (tangential), metres.
+    pub half_width_m: f64,
+    /// Half the extent towards the robot (radial), metres.
+    pub half_depth_m: f64,
+    /// Thickness of the top slab, metres (the slab spans `top − thickness .. top`).
+    pub thickness_m: f64,
+}
+
+impl Table {
+    /// The radial unit vector (x, y) pointing away from the robot.
+    pub fn radial(&self) -> [f64; 2] {
+        [self.yaw_rad.cos(), self.yaw_rad.sin()]
+    }
+
+    /// The tangential unit vector (x, y), counter-clockwise along the ring.
+    pub fn tangential(&self) -> [f64; 2] {
+        [-self.yaw_rad.sin(), self.yaw_rad.cos()]
+    }
+
+    /// World (x, y) to table coordinates (tangential u, radial v) about the top centre.
+    pub fn to_local(&self, x: f64, y: f64) -> (f64, f64) {
+        let (dx, dy) = (x - self.top_center_m[0], y - self.top_center_m[1]);
+        let (t, r) = (self.tangential(), self.radial());
+        (dx * t[0] + dy * t[1], dx * r[0] + dy * r[1])
+    }
+
+    /// Table coordinates (u, v) to world (x, y).
+    pub fn to_world(&self, u: f64, v: f64) -> (f64, f64) {
+        let (t, r) = (self.tangential(), self.radial());
+        (
+            self.top_center_m[0] + u * t[0] + v * r[0],
+            self.top_center_m[1] + u * t[1] + v * r[1],
+        )
+    }
+
+    /// Height of the top surface, metres.
+    pub fn top_z_m(&self) -> f64 {
+        self.top_center_m[2]
+    }
+
+    /// The four corners of the top surface, counter-clockwise, metres.
+    pub fn corners_m(&self) -> [V3; 4] {
+        let (w, d, z) = (self.half_width_m, self.half_depth_m, self.top_z_m());
+        [(-w, -d), (w, -d), (w, d), (-w, d)].map(|(u, v)| {
+            let (x, y) = self.to_world(u, v);
+            [x, y, z]
+        })
+    }
+}
+
+/// A cone with its apex at a sensor pose: the visibility cone or the reachability cone.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Cone {
+    /// Half-angle, radians.
+    pub half_angle_rad: f64,
+    /// Range from the apex, metres.
+    pub range_m: f64,
+    #[serde(skip)]
+    tan_half: f64,
+}
+
+/// Where a point falls in a cone: normalized image coordinates (u, v), with u² + v² ≤ 1
+/// inside, and the distance from the apex.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConePoint {
+    /// Along the pose's `right` axis, 1 at the cone's edge.
+    pub u: f64,
+    /// Along the pose's `up` axis, 1 at the cone's edge.
+    pub v: f64,
+    /// Distance from the apex, metres.
+    pub dist_m: f64,
+}
+
+impl Cone {
+    /// A cone of half-angle `half_angle_deg` degrees and range `range_m` metres.
+    pub fn new(half_angle_deg: f64, range_m: f64) -> Self {
+        let half_angle_rad = half_angle_deg.to_radians();
+        Self {
+            half_angle_rad,
+            range_m,
+            tan_half: half_angle_rad.tan(),
+        }
+    }
+
+    /// tan(half-angle).
+    pub fn tan_half(&self) -> f64 {
+        self.tan_half
+    }
+
+    /// Projects `p` into the cone of `pose`: `Some` iff p is inside the cone (angle from the
+    /// forward axis ≤ half-angle) and within range.
+    #[inline]
+    pub fn project(&self, pose: &SensorPose, p: V3) -> Option<ConePoint> {
+        let q = sub(p, pose.position_m);
+        let z = dot(q, pose.forward);
+        if z <= 0.0 {
+            return None;
+        }
+        let d2 = dot(q, q);
+        if d2 > self.range_m * self.range_m {
+            return None;
+        }
+        let s = 1.0 / (z * self.tan_half);
+        let u = dot(q, pose.right) * s;
+        let v = dot(q, pose.up) * s;
+        if u * u + v * v > 1.0 {
+            return None;
+        }
+        Some(ConePoint {
+            u,
+            v,
+            dist_m: d2.sqrt(),
+        })
+    }
+
+    /// True when `p` is inside the cone of `pose` and within range.
+    #[inline]
+    pub fn contains(&self, pose: &SensorPose, p: V3) -> bool {
+        self.project(pose, p).is_some()
+    }
+
+    /// The unit direction of image point (u, v) of `pose`.
+    pub fn direction(&self, pose: &SensorPose, u: f64, v: f64) -> V3 {
+        let d = add(
+            pose.forward,
+            add(
+                scale(pose.right, u * self.tan_half),
+                scale(pose.up, v * self.tan_half),
+            ),
+        );
+        normalize(d)
+    }
+}
+
+/// The static scene: tables, candidate poses and cones.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Scene {
+    /// The tables, zone k = table k.
+    pub tables: Vec<Table>,
+    /// Ring radius R (robot base to table centres), metres.
+    pub ring_radius_m: f64,
+    /// Half the edge of the cube objects, metres.
+    pub object_half_size_m: f64,
+    /// Height of a resting object's centre, metres (table top + half size).
+    pub object_center_z_m: f64,
+    /// Half extents (tangential, radial) of the region where an object's centre can be on
+    /// a table top: the top inset by the half size, metres. Particles live here.
+    pub support_half_m: [f64; 2],
+    /// The candidate sensor poses; index 0 is home. See [`poses`].
+    pub poses: Vec<SensorPose>,
+    /// The visibility cone.
+    pub view: Cone,
+    /// The reachability cone.
+    pub reach: Cone,
+    /// Per table, the poses whose view cone could reach some of it (a range test).
+    #[serde(skip)]
+    pub(crate) table_view_poses: Vec<Vec<u16>>,
+}
+
+impl Scene {
+    /// The scene of a validated config; errors when the candidate poses' cones leave part of
+    /// a table top uncovered (then some objects could never be found or recovered).
+    pub fn new(cfg: &ZonesConfig) -> Result<Self, ZonesError> {
+        cfg.validate()?;
+        let n = cfg.n_zones;
+        let (hw, hd) = (cfg.table_width_m / 2.0, cfg.table_depth_m / 2.0);
+        let half_angle = std::f64::consts::PI / n as f64;
+        let tangent_radius = if n > 2 {
+            hd + (hw + cfg.table_gap_m / 2.0) / half_angle.tan()
+        } else {
+            hd + cfg.table_gap_m / 2.0
+        };
+        let ring_radius_m = cfg.min_ring_radius_m.max(tangent_radius);
+        let tables: Vec<Table> = (0..n)
+            .map(|k| {
+                let yaw = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
+                Table {
+                    top_center_m: [
+                        ring_radius_m * yaw.cos(),
+                        ring_radius_m * yaw.sin(),
+                        cfg.table_height_m,
+                    ],
+                    yaw_rad: yaw,
+                    half_width_m: hw,
+                    half_depth_m: hd,
+                    thickness_m: cfg.table_thickness_m,
+                }
+            })
+            .collect();
+        let h = cfg.object_half_size_m;
+        let support_half_m = [hw - h, hd - h];
+        let view = Cone::new(cfg.view_half_angle_deg, cfg.view_range_m);
+        let reach = Cone::new(cfg.reach_half_angle_deg, cfg.reach_range_m);
+        let object_center_z_m = cfg.table_height_m + h;
+        let poses = poses::candidate_poses(cfg, &tables, support_half_m, object_center_z_m);
+        let diag = (hw * hw + hd * hd).sqrt();
+        let table_view_poses = tables
+            .iter()
+            .map(|t| {
+                (0..poses.len())
+                    .filter(|&k| {
+                        // The table fits in a ball around its top centre; the pose can see
+                        // some of it only if that ball meets the cone (range and angle).
+                        let radius = diag + h;
+                        let q = sub(t.top_center_m, poses[k].position_m);
+                        let d = norm(q);
+                        if d - radius > view.range_m {
+                            return false;
+                        }
+                        if d <= radius {
+                            return true;
+                        }
+                        let angle = (dot(q, poses[k].forward) / d).clamp(-1.0, 1.0).acos();
+                        angle <= view.half_angle_rad + (radius / d).asin()
+                    })
+                    .map(|k| k as u16)
+                    .collect()
+            })
+            .collect();
+        let scene = Self {
+            tables,
+            ring_radius_m,
+            object_half_size_m: h,
+            object_center_z_m,
+            support_half_m,
+            poses,
+            view,
+            reach,
+            table_view_poses,
+        };
+        scene.check_coverage()?;
+        Ok(scene)
+    }
+
+    /// Number of zones.
+    pub fn n_zones(&self) -> usize {
+        self.tables.len()
+    }
+
+    /// Number of candidate poses (home included).
+    pub fn n_poses(&self) -> usize {
+        self.poses.len()
+    }
+
+    /// The poses whose view cone can reach some part of table `table`.
+    #[inline]
+    pub(crate) fn view_poses_of_table(&self, table: usize) -> &[u16] {
+        &self.table_view_poses[table]
+    }
+
+    /// Every table point (object centre height) on an 11 × 11 grid over table 0's support
+    /// region must lie in some pose's view cone and some pose's reach cone. The tables and
+    /// their poses are identical up to a rotation about z, so table 0 stands for all.
+    fn check_coverage(&self) -> Result<(), ZonesError> {
+        let t = &self.tables[0];
+        let k = 10;
+        for i in 0..=k {
+            for j in 0..=k {
+                let u =
+                    -self.support_half_m[0] + 2.0 * self.support_half_m[0] * i as f64 / k as f64;
+                let v =
+                    -self.support_half_m[1] + 2.0 * self.support_half_m[1] * j as f64 / k as f64;
+                let (x, y) = t.to_world(u, v);
+                let p = [x, y, self.object_center_z_m];
+                for (cone, name) in [(&self.view, "view"), (&self.reach, "reach")] {
+                    if !self.poses.iter().any(|pose| cone.contains(pose, p)) {
+                        return Err(ZonesError::Coverage {
+                            cone: name,
+                            point_m: p,
+                        });
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// A point drawn uniformly over the support regions of all tables (all tables have the
+    /// same area, so: a table uniformly, then a point uniformly on it). Returns (zone, x, y).
+    pub fn sample_uniform<R: rand::Rng + ?Sized>(&self, rng: &mut R) -> (usize, f64, f64) {
+        let zone = rng.random_range(0..self.tables.len());
+        let [su, sv] = self.support_half_m;
+        let u = rng.random_range(-su..=su);
+        let v = rng.random_range(-sv..=sv);
+        let (x, y) = self.tables[zone].to_world(u, v);
+        (zone, x, y)
+    }
+
+    /// The support point nearest to (x, y): clamped onto each table's support region, the
+    /// nearest of those. Returns (zone, x, y).
+    pub fn snap(&self, x: f64, y: f64) -> (usize, f64, f64) {
+        let mut best = (0, x, y, f64::INFINITY);
+        for (k, t) in self.tables.iter().enumerate() {
+            let (u, v) = t.to_local(x, y);
+            let cu = u.clamp(-self.support_half_m[0], self.support_half_m[0]);
+            let cv = v.clamp(-self.support_half_m[1], self.support_half_m[1]);
+            let d2 = (u - cu).powi(2) + (v - cv).powi(2);
+            if d2 < best.3 {
+                let (wx, wy) = t.to_world(cu, cv);
+                best = (k, wx, wy, d2);
+                if d2 == 0.0 {
+                    break;
+                }
+            }
+        }
+        (best.0, best.1, best.2)
+    }
+
+    /// Clamp (x, y) onto table `zone`'s support region.
+    #[inline]
+    pub(crate) fn clamp_to(&self, zone: usize, x: f64, y: f64) -> (f64, f64) {
+        let t = &self.tables[zone];
+        let (u, v) = t.to_local(x, y);
+        let cu = u.clamp(-self.support_half_m[0], self.support_half_m[0]);
+        let cv = v.clamp(-self.support_half_m[1], self.support_half_m[1]);
+        if cu == u && cv == v {
+            (x, y)
+        } else {
+            t.to_world(cu, cv)
+        }
+    }
+
+    /// The zone whose support region (grown by `margin_m`) contains (x, y), if any.
+    pub fn zone_of(&self, x: f64, y: f64, margin_m: f64) -> Option<usize> {
+        self.tables.iter().position(|t| {
+            let (u, v) = t.to_local(x, y);
+            u.abs() <= self.support_half_m[0] + margin_m
+                && v.abs() <= self.support_half_m[1] + margin_m
+        })
+    }
+}

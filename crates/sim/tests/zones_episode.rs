@@ -1,0 +1,122 @@
+//! Whole episodes: determinism and termination under the determinize-and-replan loop.
+
+use infogive_core::domain::Domain;
+use infogive_sim::zones::{ZonesAction, ZonesConfig, ZonesDomain, ZonesObservation};
+
+struct Trace {
+    actions: Vec<ZonesAction>,
+    observations: Vec<ZonesObservation>,
+    rewards: Vec<f64>,
+    human_facing: Vec<Vec<f64>>,
+    done: bool,
+}
+
+/// The simple policy: plan, execute the plan while the predictions hold, replan.
+fn run(config: &ZonesConfig, seed: u64, step_cap: usize) -> Trace {
+    let mut d = ZonesDomain::new(config.clone(), seed).unwrap();
+    let mut b = d.initial_belief();
+    let mut tr = Trace {
+        actions: Vec::new(),
+        observations: Vec::new(),
+        rewards: Vec::new(),
+        human_facing: Vec::new(),
+        done: false,
+    };
+    while !d.is_done() && tr.actions.len() < step_cap {
+        let plan = d.plan_actions(&b);
+        assert!(!plan.is_empty(), "an empty plan before the end");
+        for a in plan {
+            let predicted = d.predict(&b, &a);
+            let out = d.execute(&a).unwrap();
+            b = d.update(&b, &a, &out.observation);
+            assert!(b.is_normalized());
+            tr.human_facing.push(d.human_facing(&b).as_flat().to_vec());
+            tr.actions.push(a);
+            tr.rewards.push(out.reward);
+            let violated = d.violates(&predicted, &out.observation);
+            tr.observations.push(out.observation);
+            if violated || tr.actions.len() >= step_cap {
+                break;
+            }
+        }
+    }
+    tr.done = d.is_done();
+    assert_eq!(d.plan_actions(&b).is_empty(), tr.done);
+    tr
+}
+
+#[test]
+fn same_seed_same_episode() {
+    let c = ZonesConfig {
+        n_zones: 5,
+        n_objects: 5,
+        ..ZonesConfig::default()
+    };
+    let a = run(&c, 9, 400);
+    let b = run(&c, 9, 400);
+    assert_eq!(a.actions, b.actions);
+    assert_eq!(a.observations, b.observations);
+    assert_eq!(a.rewards, b.rewards);
+    assert_eq!(a.human_facing, b.human_facing);
+    let other = run(&c, 10, 400);
+    assert_ne!(a.observations, other.observations);
+}
+
+#[test]
+fn full_episodes_recover_every_object_n5_m5() {
+    let c = ZonesConfig {
+        n_zones: 5,
+        n_objects: 5,
+        ..ZonesConfig::default()
+    };
+    for seed in 0..10 {
+        let tr = run(&c, seed, 300);
+        assert!(
+            tr.done,
+            "seed {seed}: not done after {} steps",
+            tr.actions.len()
+        );
+        let recovered = tr
+            .observations
+            .iter()
+            .filter(|o| matches!(o, ZonesObservation::Recover { recovered: Some(_) }))
+            .count();
+        assert_eq!(recovered, 5);
+        // Rewards are the paper's.
+        for (a, r) in tr.actions.iter().zip(&tr.rewards) {
+            let ok = match a {
+                ZonesAction::Move(_) => *r == -1.0,
+                ZonesAction::Detect => *r == -5.0,
+                ZonesAction::Recover => *r == -20.0 || *r == -100.0,
+            };
+            assert!(ok, "{a} gave {r}");
+        }
+        // At the end the human-facing belief of every object is certain of its zone.
+        let last = tr.human_facing.last().unwrap();
+        for f in last.chunks(5) {
+            assert!(f.iter().any(|&p| p > 0.999), "{f:?}");
+        }
+    }
+}
+
+#[test]
+fn full_episodes_recover_every_object_n10_m10() {
+    let c = ZonesConfig {
+        n_zones: 10,
+        n_objects: 10,
+        ..ZonesConfig::default()
+    };
+    for seed in 0..4 {
+        let tr = run(&c, seed, 600);
+        eprintln!(
+            "N=10 M=10 seed {seed}: {} steps, return {}",
+            tr.actions.len(),
+            tr.rewards.iter().sum::<f64>()
+        );
+        assert!(
+            tr.done,
+            "seed {seed}: not done after {} steps",
+            tr.actions.len()
+        );
+    }
+}

@@ -1,0 +1,233 @@
+//! The zones world: placement, settling, layout, configuration checks.
+
+use infogive_sim::zones::{Placement, Scene, ZonesConfig, ZonesDomain, ZonesError, ZonesWorld};
+use rapier3d::prelude::*;
+
+fn cfg(n_zones: usize, n_objects: usize) -> ZonesConfig {
+    ZonesConfig {
+        n_zones,
+        n_objects,
+        ..ZonesConfig::default()
+    }
+}
+
+fn build(c: &ZonesConfig, seed: u64) -> (Scene, ZonesWorld) {
+    let scene = Scene::new(c).unwrap();
+    let world = ZonesWorld::build(c, &scene, Placement::Random, seed).unwrap();
+    (scene, world)
+}
+
+#[test]
+fn placement_is_collision_free_by_rapier_queries() {
+    for (n, m) in [(5, 5), (5, 10), (10, 10), (2, 12)] {
+        for seed in 0..4 {
+            let c = cfg(n, m);
+            let (_, world) = build(&c, seed);
+            let physics = world.physics();
+            let h = c.object_half_size_m as f32;
+            for o in 0..m {
+                let handle = world.object_collider(o).unwrap();
+                let pose = *physics.colliders[handle].position();
+                // The cube itself overlaps no other object.
+                let cube = Cuboid::new(Vector::new(h, h, h));
+                let tables: Vec<ColliderHandle> = (0..n).map(|k| world.table_collider(k)).collect();
+                let others: Vec<ColliderHandle> = physics
+                    .intersect_shape(pose, &cube, QueryFilter::default().exclude_collider(handle))
+                    .map(|(ch, _)| ch)
+                    .filter(|ch| !tables.contains(ch))
+                    .collect();
+                assert!(
+                    others.is_empty(),
+                    "N={n} M={m} seed={seed}: object {o} overlaps {others:?}"
+                );
+                // Shrunk by 2 mm it does not reach into the table either: it rests on top.
+                let shrunk = Cuboid::new(Vector::new(h - 0.002, h - 0.002, h - 0.002));
+                let hits = physics
+                    .intersect_shape(
+                        pose,
+                        &shrunk,
+                        QueryFilter::default().exclude_collider(handle),
+                    )
+                    .count();
+                assert_eq!(
+                    hits, 0,
+                    "N={n} M={m} seed={seed}: object {o} sinks into a table"
+                );
+                // Control: grown by 1 mm it touches its table, so the queries see the world.
+                let grown = Cuboid::new(Vector::new(h + 0.001, h + 0.001, h + 0.001));
+                let touching: Vec<ColliderHandle> = physics
+                    .intersect_shape(
+                        pose,
+                        &grown,
+                        QueryFilter::default().exclude_collider(handle),
+                    )
+                    .map(|(ch, _)| ch)
+                    .collect();
+                assert!(
+                    touching.iter().any(|ch| tables.contains(ch)),
+                    "object {o} floats"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn settled_objects_rest_on_a_table_top() {
+    for seed in 0..5 {
+        let c = cfg(5, 8);
+        let (scene, world) = build(&c, seed);
+        let report = world.settle_report();
+        assert!(report.at_rest, "seed {seed}: {report:?}");
+        assert!(report.steps < c.settle_step_limit);
+        assert!(report.max_speed_mps < c.settle_speed_mps);
+        for o in 0..c.n_objects {
+            let p = world.object_position(o).unwrap();
+            let rest_z = c.table_height_m + c.object_half_size_m;
+            assert!(
+                (p[2] - rest_z).abs() < 1e-3,
+                "seed {seed}: object {o} at z = {}",
+                p[2]
+            );
+            assert!(
+                scene.zone_of(p[0], p[1], 1e-3).is_some(),
+                "object {o} is off the tables"
+            );
+            // It fell straight down: it moved little sideways.
+            let s = world.object_spawn(o);
+            let drift = ((p[0] - s[0]).powi(2) + (p[1] - s[1]).powi(2)).sqrt();
+            assert!(drift < 0.01, "object {o} drifted {drift} m while settling");
+            // Settled objects are fixed: nothing moves any more.
+            let handle = world.object_collider(o).unwrap();
+            let body = world.physics().colliders[handle].parent().unwrap();
+            assert!(world.physics().bodies[body].is_fixed());
+        }
+    }
+}
+
+#[test]
+fn same_seed_same_positions_other_seed_other_positions() {
+    let c = cfg(10, 10);
+    let (_, a) = build(&c, 42);
+    let (_, b) = build(&c, 42);
+    let (_, other) = build(&c, 43);
+    assert_eq!(a.object_positions(), b.object_positions());
+    assert_ne!(a.object_positions(), other.object_positions());
+}
+
+#[test]
+fn tables_lie_on_a_ring_without_overlapping() {
+    for n in [2, 3, 5, 10, 32] {
+        let scene = Scene::new(&cfg(n, 1)).unwrap();
+        assert_eq!(scene.tables.len(), n);
+        for t in &scene.tables {
+            let r = (t.top_center_m[0].powi(2) + t.top_center_m[1].powi(2)).sqrt();
+            assert!((r - scene.ring_radius_m).abs() < 1e-9);
+        }
+        // Adjacent tables: no corner of one lies on the other.
+        for k in 0..n {
+            let next = &scene.tables[(k + 1) % n];
+            for c in scene.tables[k].corners_m() {
+                let (u, v) = next.to_local(c[0], c[1]);
+                assert!(
+                    u.abs() > next.half_width_m || v.abs() > next.half_depth_m,
+                    "N={n}: tables {k} and {} overlap",
+                    (k + 1) % n
+                );
+            }
+        }
+        // Home plus poses_radial × poses_tangential per table.
+        assert_eq!(scene.n_poses(), 1 + n * 6);
+        assert_eq!(scene.poses[0].label, "home");
+    }
+}
+
+#[test]
+fn validate_names_the_field_and_range() {
+    let bad = ZonesConfig {
+        false_negative_rate: 0.0,
+        ..ZonesConfig::default()
+    };
+    match bad.validate() {
+        Err(ZonesError::Config { field, allowed, .. }) => {
+            assert_eq!(field, "false_negative_rate");
+            assert_eq!(allowed, "(0, 1)");
+        }
+        other => panic!("expected a config error, got {other:?}"),
+    }
+    let bad = ZonesConfig {
+        n_zones: 1,
+        ..ZonesConfig::default()
+    };
+    let e = ZonesDomain::new(bad, 0).err().unwrap();
+    assert!(e.to_string().contains("n_zones = 1"), "{e}");
+    assert!(e.to_string().contains("2..=32"), "{e}");
+    let bad = ZonesConfig {
+        object_half_size_m: 0.15,
+        ..ZonesConfig::default()
+    };
+    assert!(matches!(
+        bad.validate(),
+        Err(ZonesError::Config {
+            field: "object_half_size_m",
+            ..
+        })
+    ));
+}
+
+#[test]
+fn a_cone_too_narrow_to_cover_the_tables_is_rejected() {
+    let bad = ZonesConfig {
+        reach_half_angle_deg: 2.0,
+        ..ZonesConfig::default()
+    };
+    let e = Scene::new(&bad).err().unwrap();
+    assert!(
+        matches!(e, ZonesError::Coverage { cone: "reach", .. }),
+        "{e}"
+    );
+}
+
+#[test]
+fn explicit_positions_are_checked() {
+    let c = cfg(5, 2);
+    let scene = Scene::new(&c).unwrap();
+    let t = &scene.tables[0];
+    let (x, y) = t.to_world(0.0, 0.0);
+    // Two cubes on top of each other collide.
+    let e = ZonesWorld::build(
+        &c,
+        &scene,
+        Placement::Explicit(vec![[x, y], [x + 0.01, y]]),
+        0,
+    )
+    .err()
+    .unwrap();
+    assert!(
+        matches!(e, ZonesError::ExplicitPosition { object: 1, .. }),
+        "{e}"
+    );
+    // Off the tables.
+    let e = ZonesWorld::build(&c, &scene, Placement::Explicit(vec![[0.0, 0.0], [x, y]]), 0)
+        .err()
+        .unwrap();
+    assert!(
+        matches!(e, ZonesError::ExplicitPosition { object: 0, .. }),
+        "{e}"
+    );
+    // Wrong count.
+    assert!(ZonesWorld::build(&c, &scene, Placement::Explicit(vec![[x, y]]), 0).is_err());
+    // Fine, and they stay where they were put.
+    let w = ZonesWorld::build(
+        &c,
+        &scene,
+        Placement::Explicit(vec![[x, y], [x, y + 0.1]]),
+        0,
+    )
+    .unwrap();
+    let p = w.object_position(1).unwrap();
+    assert!(
+        (p[0] - x).abs() < 2e-3 && (p[1] - y - 0.1).abs() < 2e-3,
+        "{p:?}"
+    );
+}
