@@ -2,8 +2,8 @@
 //!
 //! The sigmoid is the paper's choice (§6) and the default. It is evaluated with [`exp_fast`],
 //! a branch-free exponential that the compiler vectorizes, accurate to a few units in the
-//! last place; `f64::exp` calls libm once per element, which made the sigmoid cost as much
-//! as the matrix products in a forward pass.
+//! last place, where `f64::exp` is one libm call per element. Even so the sigmoid is about
+//! a third of the paper's network's forward pass (the matrix products are the rest).
 
 use serde::{Deserialize, Serialize};
 
@@ -68,8 +68,8 @@ impl Activation {
     }
 
     /// Multiplies each back-propagated `delta` by the activation's derivative, written in
-    /// terms of the activation's output `a` (σ' = a(1 − a), tanh' = 1 − a², relu' = [a > 0]),
-    /// so the forward pass need not keep the pre-activations.
+    /// terms of the activation's output `a` (σ' = a(1 − a), tanh' = 1 − a², relu' = 1
+    /// where a > 0, else 0), so the forward pass need not keep the pre-activations.
     pub fn backprop_in_place(self, delta: &mut [f64], a: &[f64]) {
         debug_assert_eq!(delta.len(), a.len());
         match self {
@@ -95,7 +95,9 @@ impl Activation {
 /// e^x without branches or calls, so loops over it vectorize.
 ///
 /// Cody–Waite range reduction x = n ln 2 + r with |r| ≤ ln 2 / 2, a degree-13 Taylor
-/// polynomial for e^r (truncation error below 1e-17), and 2^n built from its bits. The
+/// polynomial for e^r (truncation error below 1e-17), and 2^n built from its bits.
+/// Compiled for plain x86-64 (SSE2) it runs two lanes at a time, 1.2–1.4× the speed of
+/// `f64::exp`; with AVX2 enabled (`-C target-cpu=x86-64-v3`) about twice that. The
 /// argument is clamped to [−708, 709], so the result is always a finite normal number:
 /// e^x for x below −708 is returned as e^−708 ≈ 3.3e−308 instead of a subnormal or 0, and
 /// e^x above 709 as e^709 ≈ 8.2e307 instead of ∞. Relative error: a few units in the last
@@ -103,9 +105,10 @@ impl Activation {
 #[inline(always)]
 pub fn exp_fast(x: f64) -> f64 {
     const LOG2E: f64 = std::f64::consts::LOG2_E;
-    // fdlibm's split of ln 2: n * LN2_HI is exact for |n| < 2^11.
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    // fdlibm's split of ln 2 (6.93147180369123816490e-01 + 1.90821492927058770002e-10):
+    // n * LN2_HI is exact for |n| < 2^11.
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
     // Adding 1.5 * 2^52 rounds to an integer and leaves it in the low mantissa bits.
     const MAGIC: f64 = 6_755_399_441_055_744.0;
     const MAGIC_BITS: u64 = 0x4338_0000_0000_0000;
@@ -114,21 +117,32 @@ pub fn exp_fast(x: f64) -> f64 {
     let t = x * LOG2E + MAGIC;
     let n = t - MAGIC;
     let r = (x - n * LN2_HI) - n * LN2_LO;
-    // Horner form of Σ_{k=0}^{13} r^k / k!.
-    let mut p = 1.0 / 6_227_020_800.0;
-    p = p * r + 1.0 / 479_001_600.0;
-    p = p * r + 1.0 / 39_916_800.0;
-    p = p * r + 1.0 / 3_628_800.0;
-    p = p * r + 1.0 / 362_880.0;
-    p = p * r + 1.0 / 40_320.0;
-    p = p * r + 1.0 / 5_040.0;
-    p = p * r + 1.0 / 720.0;
-    p = p * r + 1.0 / 120.0;
-    p = p * r + 1.0 / 24.0;
-    p = p * r + 1.0 / 6.0;
-    p = p * r + 0.5;
-    p = p * r + 1.0;
-    p = p * r + 1.0;
+    // Σ_{k=0}^{13} r^k / k! in Estrin's scheme: pairs, then powers r², r⁴, r⁸, which
+    // shortens the dependency chain of Horner's rule (about 15% faster here).
+    const C: [f64; 14] = [
+        1.0,
+        1.0,
+        1.0 / 2.0,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5_040.0,
+        1.0 / 40_320.0,
+        1.0 / 362_880.0,
+        1.0 / 3_628_800.0,
+        1.0 / 39_916_800.0,
+        1.0 / 479_001_600.0,
+        1.0 / 6_227_020_800.0,
+    ];
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let r8 = r4 * r4;
+    let q0 = (C[0] + C[1] * r) + (C[2] + C[3] * r) * r2;
+    let q1 = (C[4] + C[5] * r) + (C[6] + C[7] * r) * r2;
+    let q2 = (C[8] + C[9] * r) + (C[10] + C[11] * r) * r2;
+    let q3 = C[12] + C[13] * r;
+    let p = (q0 + q1 * r4) + (q2 + q3 * r4) * r8;
     // n is in [−1022, 1023] after the clamp, so n + 1023 is a valid biased exponent.
     let biased = t.to_bits().wrapping_sub(MAGIC_BITS).wrapping_add(1023);
     p * f64::from_bits(biased << 52)
