@@ -45,9 +45,11 @@ pub fn figure2() -> Result<Vec<Fig2Run>> {
     let human = FactoredBelief::uniform(layout.clone());
     let forward = SymmetricNoise::new(0.0)?;
     let weights = Weights::repeated(&FIG2_WEIGHTS, 1)?;
-    let infos = InfoSpace::is_and_is_not(&layout, |_| (0..4).collect(), |is, _, v| {
-        format!("{}(T{}, L)", if is { "At" } else { "NotAt" }, v + 1)
-    })?;
+    let infos = InfoSpace::is_and_is_not(
+        &layout,
+        |_| (0..4).collect(),
+        |is, _, v| format!("{}(T{}, L)", if is { "At" } else { "NotAt" }, v + 1),
+    )?;
     let agent_beliefs = [
         vec![0.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0],
         vec![0.0, 0.0, 0.5, 0.5],
@@ -117,7 +119,9 @@ pub fn render(runs: &[Fig2Run]) -> String {
     );
     for run in runs {
         out.push_str(&format!("\nf = {}\n", run.f.name()));
-        out.push_str("  t  action      B_A[L] (T1..T4)            information      gain      score\n");
+        out.push_str(
+            "  t  action      B_A[L] (T1..T4)            information      gain      score\n",
+        );
         for s in &run.steps {
             let belief = s
                 .agent_belief

@@ -5,9 +5,16 @@
 //! The binary is a thin shell over [`main_with_args`], which tests call directly.
 #![warn(missing_docs)]
 
+pub mod config;
 pub mod error;
+pub mod experiment;
 pub mod fig2;
+pub mod mcap_log;
 pub mod problem;
+pub mod records;
+pub mod scene_log;
+pub mod stats;
+pub mod table;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
@@ -17,7 +24,11 @@ use std::path::PathBuf;
 
 /// Command-line arguments.
 #[derive(Debug, Parser)]
-#[command(name = "infogive", version, about = "Plan what information to give a human teammate (Chitnis et al., CoRL 2018)")]
+#[command(
+    name = "infogive",
+    version,
+    about = "Plan what information to give a human teammate (Chitnis et al., CoRL 2018)"
+)]
 pub struct Cli {
     /// What to do.
     #[command(subcommand)]
@@ -32,6 +43,28 @@ pub enum Command {
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
+    },
+    /// Run a configured experiment (see docs/CONFIG.md) into a results folder.
+    Run {
+        /// The TOML config.
+        config: PathBuf,
+        /// Results folder (default `results/<experiment name>`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override the config's trials per row.
+        #[arg(long)]
+        trials: Option<usize>,
+        /// Override the config's seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Print Table 1 for a results folder beside the paper's numbers (writes table.md, table.csv).
+    Table {
+        /// A folder written by `infogive run`.
+        dir: PathBuf,
     },
     /// Solve a planning problem given as JSON (see docs/PLAN_JSON.md).
     Plan {
@@ -79,9 +112,69 @@ pub fn run(cli: Cli) -> Result<()> {
             std::io::stdout().write_all(text.as_bytes())?;
             Ok(())
         }
+        Command::Run {
+            config,
+            out,
+            trials,
+            seed,
+            threads,
+        } => {
+            let text = std::fs::read_to_string(&config)
+                .map_err(|e| error::bad_input(format!("{}: {e}", config.display())))?;
+            let stem = config
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("experiment")
+                .to_string();
+            let mut raw: config::RawConfig = toml::from_str(&text)
+                .map_err(|e| error::bad_input(format!("{}: {e}", config.display())))?;
+            if let Some(t) = trials {
+                raw.trials = t;
+            }
+            if let Some(s) = seed {
+                raw.seed = s;
+            }
+            let exp = config::Experiment::from_raw(raw, &stem)
+                .with_context(|| format!("in {}", config.display()))?;
+            if threads == Some(0) {
+                return Err(error::bad_input(
+                    "--threads = 0 is out of range, allowed: >= 1",
+                ));
+            }
+            let dir = out.unwrap_or_else(|| PathBuf::from("results").join(&exp.name));
+            install_ctrlc();
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads.unwrap_or(0))
+                .build()
+                .context("starting worker threads")?;
+            let output = pool.install(|| experiment::run_experiment(&exp, &dir))?;
+            let md = table::table(&output.dir)?;
+            let mut stdout = std::io::stdout();
+            writeln!(
+                stdout,
+                "{}: {} trials in {}\n",
+                exp.name,
+                output.results.len(),
+                output.dir.display()
+            )?;
+            stdout.write_all(md.as_bytes())?;
+            if output.summary.cancelled {
+                eprintln!(
+                    "interrupted: the finished trials are in {}",
+                    output.dir.display()
+                );
+            }
+            Ok(())
+        }
+        Command::Table { dir } => {
+            let md = table::table(&dir)?;
+            std::io::stdout().write_all(md.as_bytes())?;
+            Ok(())
+        }
         Command::Plan { problem, out } => {
             let text = if problem.as_os_str() == "-" {
-                std::io::read_to_string(std::io::stdin()).context("reading the problem from stdin")?
+                std::io::read_to_string(std::io::stdin())
+                    .context("reading the problem from stdin")?
             } else {
                 std::fs::read_to_string(&problem)
                     .with_context(|| format!("reading {}", problem.display()))
@@ -96,6 +189,16 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// Ctrl-C stops new trials from starting; the finished ones are written out whole.
+fn install_ctrlc() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let _ = ctrlc::set_handler(|| {
+            experiment::CANCELLED.store(true, std::sync::atomic::Ordering::SeqCst);
+        });
+    });
 }
 
 /// Writes a file through a temporary sibling and a rename, so no half-written file ever

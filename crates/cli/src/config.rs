@@ -1,0 +1,477 @@
+//! Experiment configs: TOML deserialized into raw types, then checked once into valid ones.
+//!
+//! Every key is documented in `docs/CONFIG.md` with its default and unit. Unknown keys are
+//! rejected; every range is checked with a message naming the key.
+
+use crate::error::bad_input;
+use anyhow::Result;
+use infogive_core::planner::PlanMode;
+use infogive_core::score::{GainFn, ScoreParams};
+use infogive_sim::gridworld::GridConfig;
+use infogive_sim::zones::ZonesConfig;
+use serde::Deserialize;
+
+/// The most trials a config may ask for.
+pub const MAX_TRIALS: usize = 100_000;
+/// The largest step cap.
+pub const MAX_STEP_CAP: usize = 1_000_000;
+
+/// A config file as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawConfig {
+    /// A name for the experiment (default: the file stem).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Base seed (default 0). Trial i of row r uses a seed derived from (seed, r, i).
+    #[serde(default)]
+    pub seed: u64,
+    /// Trials per row (default 10).
+    #[serde(default = "default_trials")]
+    pub trials: usize,
+    /// Episodes stop after this many timesteps (default 5000).
+    #[serde(default = "default_step_cap")]
+    pub step_cap: usize,
+    /// The domain.
+    pub domain: RawDomain,
+    /// The gridworld's settings (when `domain.kind = "gridworld"`).
+    #[serde(default)]
+    pub gridworld: Option<GridConfig>,
+    /// The zones' settings (when `domain.kind = "zones"`).
+    #[serde(default)]
+    pub zones: Option<ZonesConfig>,
+    /// The simulated human.
+    pub human: RawHuman,
+    /// The information planner.
+    #[serde(default)]
+    pub planner: RawPlanner,
+    /// Logging.
+    #[serde(default)]
+    pub log: LogConfig,
+    /// Rows of a sweep: each overrides some keys of the base config. None: one row.
+    #[serde(default)]
+    pub rows: Vec<RawRow>,
+    /// Online learning (Algorithm 3), read by `infogive learn` (see `learn_cmd`).
+    #[serde(default)]
+    pub learn: Option<toml::Table>,
+}
+
+fn default_trials() -> usize {
+    10
+}
+fn default_step_cap() -> usize {
+    5000
+}
+
+/// `[domain]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawDomain {
+    /// `gridworld` or `zones`.
+    pub kind: String,
+}
+
+/// `[human]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawHuman {
+    /// Per value of a factor: the types then `empty` (gridworld), or per zone (zones).
+    pub weights: Vec<f64>,
+    /// `identity`, `square` or `log` (default identity).
+    #[serde(default)]
+    pub f: Option<String>,
+    /// Gain threshold t (default 1).
+    #[serde(default)]
+    pub threshold: Option<f64>,
+    /// Score below the threshold (default −10).
+    #[serde(default)]
+    pub below_threshold: Option<f64>,
+    /// Score of null information (default 1e-3).
+    #[serde(default)]
+    pub null: Option<f64>,
+    /// Penalty for information on two consecutive steps (default 0: none).
+    #[serde(default)]
+    pub repeat_penalty: Option<f64>,
+    /// ε of T_H, in [0, 1) (default 0).
+    #[serde(default)]
+    pub forward_epsilon: f64,
+}
+
+/// `[planner]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPlanner {
+    /// `pruned` (default) or `exact`.
+    #[serde(default = "default_mode")]
+    pub mode: String,
+    /// Nodes kept per layer in pruned mode (default 16), 1..=100000.
+    #[serde(default = "default_beam")]
+    pub beam_width: usize,
+    /// Node limit per layer in exact mode (default 1,000,000).
+    #[serde(default = "default_max_nodes")]
+    pub max_nodes: usize,
+}
+
+fn default_mode() -> String {
+    "pruned".into()
+}
+fn default_beam() -> usize {
+    PlanMode::DEFAULT_BEAM_WIDTH
+}
+fn default_max_nodes() -> usize {
+    PlanMode::DEFAULT_MAX_NODES
+}
+
+impl Default for RawPlanner {
+    fn default() -> Self {
+        Self {
+            mode: default_mode(),
+            beam_width: default_beam(),
+            max_nodes: default_max_nodes(),
+        }
+    }
+}
+
+/// `[log]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LogConfig {
+    /// Write `log.mcap` (default true).
+    pub mcap: bool,
+    /// Put full beliefs in step and plan messages (default false; on for small runs).
+    pub beliefs: bool,
+    /// Write `/scene` messages for Foxglove (zones only; default true).
+    pub scene: bool,
+}
+
+impl Default for LogConfig {
+    fn default() -> Self {
+        Self {
+            mcap: true,
+            beliefs: false,
+            scene: true,
+        }
+    }
+}
+
+/// `[[rows]]`: one row of a sweep.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRow {
+    /// Row label (default built from the overrides, e.g. `N=4 M=1 f=identity`).
+    #[serde(default)]
+    pub label: Option<String>,
+    /// Grid side N (gridworld) or number of zones N (zones).
+    #[serde(default)]
+    pub n: Option<usize>,
+    /// Number of objects M.
+    #[serde(default)]
+    pub m: Option<usize>,
+    /// f.
+    #[serde(default)]
+    pub f: Option<String>,
+    /// The human's weights.
+    #[serde(default)]
+    pub weights: Option<Vec<f64>>,
+}
+
+/// The domain of one row, checked.
+#[derive(Debug, Clone)]
+pub enum DomainSpec {
+    /// Domain 1.
+    Grid(GridConfig),
+    /// Domain 2.
+    Zones(Box<ZonesConfig>),
+}
+
+impl DomainSpec {
+    /// `gridworld` or `zones`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            DomainSpec::Grid(_) => "gridworld",
+            DomainSpec::Zones(_) => "zones",
+        }
+    }
+    /// (N, M) as Table 1 names them.
+    pub fn n_m(&self) -> (usize, usize) {
+        match self {
+            DomainSpec::Grid(g) => (g.n, g.m),
+            DomainSpec::Zones(z) => (z.n_zones, z.n_objects),
+        }
+    }
+}
+
+/// The human of one row, checked.
+#[derive(Debug, Clone)]
+pub struct HumanSpec {
+    /// Weights per value (the same for every factor, as in the paper).
+    pub weights: Vec<f64>,
+    /// Score parameters.
+    pub score: ScoreParams,
+    /// ε of T_H.
+    pub forward_epsilon: f64,
+}
+
+/// One row of an experiment, valid by construction.
+#[derive(Debug, Clone)]
+pub struct Row {
+    /// Its label.
+    pub label: String,
+    /// The domain.
+    pub domain: DomainSpec,
+    /// The human.
+    pub human: HumanSpec,
+}
+
+/// A whole experiment, valid by construction.
+#[derive(Debug, Clone)]
+pub struct Experiment {
+    /// Name.
+    pub name: String,
+    /// Base seed.
+    pub seed: u64,
+    /// Trials per row.
+    pub trials: usize,
+    /// Step cap per episode.
+    pub step_cap: usize,
+    /// Planner mode.
+    pub mode: PlanMode,
+    /// Logging.
+    pub log: LogConfig,
+    /// The rows.
+    pub rows: Vec<Row>,
+}
+
+fn parse_f(key: &str, s: &str) -> Result<GainFn> {
+    match s {
+        "identity" | "id" => Ok(GainFn::Identity),
+        "square" | "sq" => Ok(GainFn::Square),
+        "log" => Ok(GainFn::Log),
+        other => Err(bad_input(format!(
+            "{key} = {other:?} is not allowed, allowed: \"identity\", \"square\" or \"log\""
+        ))),
+    }
+}
+
+fn out_of_range(key: &str, found: impl std::fmt::Display, allowed: &str) -> anyhow::Error {
+    bad_input(format!(
+        "{key} = {found} is out of range, allowed: {allowed}"
+    ))
+}
+
+impl Experiment {
+    /// Parses TOML text; `default_name` names the experiment when the file does not.
+    pub fn from_toml(text: &str, default_name: &str) -> Result<Self> {
+        let raw: RawConfig = toml::from_str(text).map_err(|e| bad_input(format!("config: {e}")))?;
+        Self::from_raw(raw, default_name)
+    }
+
+    /// Checks a raw config once into a valid experiment.
+    pub fn from_raw(raw: RawConfig, default_name: &str) -> Result<Self> {
+        if raw.trials == 0 || raw.trials > MAX_TRIALS {
+            return Err(out_of_range(
+                "trials",
+                raw.trials,
+                &format!("1..={MAX_TRIALS}"),
+            ));
+        }
+        if raw.step_cap == 0 || raw.step_cap > MAX_STEP_CAP {
+            return Err(out_of_range(
+                "step_cap",
+                raw.step_cap,
+                &format!("1..={MAX_STEP_CAP}"),
+            ));
+        }
+        let mode = match raw.planner.mode.as_str() {
+            "pruned" => {
+                if raw.planner.beam_width == 0 || raw.planner.beam_width > 100_000 {
+                    return Err(out_of_range(
+                        "planner.beam_width",
+                        raw.planner.beam_width,
+                        "1..=100000",
+                    ));
+                }
+                PlanMode::Pruned {
+                    beam_width: raw.planner.beam_width,
+                }
+            }
+            "exact" => {
+                if raw.planner.max_nodes == 0 {
+                    return Err(out_of_range("planner.max_nodes", 0, ">= 1"));
+                }
+                PlanMode::Exact {
+                    max_nodes: raw.planner.max_nodes,
+                }
+            }
+            other => {
+                return Err(bad_input(format!(
+                    "planner.mode = {other:?} is not allowed, allowed: \"pruned\" or \"exact\""
+                )));
+            }
+        };
+        let kind = raw.domain.kind.as_str();
+        match kind {
+            "gridworld" if raw.zones.is_some() => {
+                return Err(bad_input("[zones] is set but domain.kind = \"gridworld\""));
+            }
+            "zones" if raw.gridworld.is_some() => {
+                return Err(bad_input("[gridworld] is set but domain.kind = \"zones\""));
+            }
+            "gridworld" | "zones" => {}
+            other => {
+                return Err(bad_input(format!(
+                    "domain.kind = {other:?} is not allowed, allowed: \"gridworld\" or \"zones\""
+                )));
+            }
+        }
+        let rows_raw = if raw.rows.is_empty() {
+            vec![RawRow::default()]
+        } else {
+            raw.rows.clone()
+        };
+        let mut rows = Vec::with_capacity(rows_raw.len());
+        for (r, row) in rows_raw.iter().enumerate() {
+            let key = |k: &str| {
+                if raw.rows.is_empty() {
+                    k.to_string()
+                } else {
+                    format!("rows[{r}].{k}")
+                }
+            };
+            let domain = match kind {
+                "gridworld" => {
+                    let mut g = raw.gridworld.clone().ok_or_else(|| {
+                        bad_input("[gridworld] is missing (domain.kind = \"gridworld\")")
+                    })?;
+                    if let Some(n) = row.n {
+                        g.n = n;
+                    }
+                    if let Some(m) = row.m {
+                        g.m = m;
+                    }
+                    g.validate().map_err(|e| {
+                        bad_input(format!("{}{e}", row_prefix(&raw, r, "gridworld.")))
+                    })?;
+                    DomainSpec::Grid(g)
+                }
+                _ => {
+                    let mut z = raw.zones.clone().unwrap_or_default();
+                    if let Some(n) = row.n {
+                        z.n_zones = n;
+                    }
+                    if let Some(m) = row.m {
+                        z.n_objects = m;
+                    }
+                    z.validate()
+                        .map_err(|e| bad_input(format!("{}{e}", row_prefix(&raw, r, ""))))?;
+                    DomainSpec::Zones(Box::new(z))
+                }
+            };
+            let f_text = row
+                .f
+                .clone()
+                .or_else(|| raw.human.f.clone())
+                .unwrap_or_else(|| "identity".into());
+            let f_key = if row.f.is_some() {
+                key("f")
+            } else {
+                "human.f".into()
+            };
+            let defaults = ScoreParams::default();
+            let score = ScoreParams {
+                f: parse_f(&f_key, &f_text)?,
+                threshold: raw.human.threshold.unwrap_or(defaults.threshold),
+                below_threshold: raw
+                    .human
+                    .below_threshold
+                    .unwrap_or(defaults.below_threshold),
+                null: raw.human.null.unwrap_or(defaults.null),
+                repeat_penalty: raw.human.repeat_penalty.unwrap_or(defaults.repeat_penalty),
+            };
+            score
+                .check()
+                .map_err(|e| bad_input(format!("human: {e}")))?;
+            let weights = row
+                .weights
+                .clone()
+                .unwrap_or_else(|| raw.human.weights.clone());
+            let w_key = if row.weights.is_some() {
+                key("weights")
+            } else {
+                "human.weights".into()
+            };
+            let needed = match &domain {
+                DomainSpec::Grid(g) => g.values_per_cell(),
+                DomainSpec::Zones(z) => z.n_zones,
+            };
+            let what = match &domain {
+                DomainSpec::Grid(g) if g.empty_value => "one per type, then one for empty",
+                DomainSpec::Grid(_) => "one per type",
+                DomainSpec::Zones(_) => "one per zone",
+            };
+            if weights.len() != needed {
+                return Err(bad_input(format!(
+                    "{w_key} has {} entries, allowed: exactly {needed} ({what})",
+                    weights.len()
+                )));
+            }
+            if let Some((i, w)) = weights
+                .iter()
+                .enumerate()
+                .find(|(_, w)| !w.is_finite() || **w < 0.0)
+            {
+                return Err(out_of_range(
+                    &format!("{w_key}[{i}]"),
+                    w,
+                    "a finite number >= 0",
+                ));
+            }
+            let eps = raw.human.forward_epsilon;
+            if !(0.0..1.0).contains(&eps) {
+                return Err(out_of_range("human.forward_epsilon", eps, "[0, 1)"));
+            }
+            let (n, m) = domain.n_m();
+            let label = row
+                .label
+                .clone()
+                .unwrap_or_else(|| format!("N={n} M={m} f={}", score.f.name()));
+            rows.push(Row {
+                label,
+                domain,
+                human: HumanSpec {
+                    weights,
+                    score,
+                    forward_epsilon: eps,
+                },
+            });
+        }
+        Ok(Self {
+            name: raw.name.clone().unwrap_or_else(|| default_name.to_string()),
+            seed: raw.seed,
+            trials: raw.trials,
+            step_cap: raw.step_cap,
+            mode,
+            log: raw.log.clone(),
+            rows,
+        })
+    }
+}
+
+fn row_prefix(raw: &RawConfig, r: usize, section: &str) -> String {
+    if raw.rows.is_empty() {
+        section.to_string()
+    } else {
+        format!("rows[{r}] with {section}")
+    }
+}
+
+/// The seed of trial `trial` of row `row`: a SplitMix64 mix of the base seed and both
+/// indices, so that results do not depend on which thread runs which trial.
+pub fn trial_seed(base: u64, row: usize, trial: usize) -> u64 {
+    let mut z = base
+        ^ (row as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (trial as u64).wrapping_mul(0xD1B5_4A32_D192_ED03);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}

@@ -1,0 +1,352 @@
+//! `infogive run`: rows × trials in parallel, results folder, MCAP log.
+
+use crate::config::{DomainSpec, Experiment, Row, trial_seed};
+use crate::error::bad_input;
+use crate::mcap_log::LogWriter;
+use crate::records::{LogMessage, Recorder, StepData, Topic};
+use crate::stats::MeanCi;
+use anyhow::{Context, Result};
+use infogive_core::domain::Domain;
+use infogive_core::observer::EpisodeSummary;
+use infogive_core::prelude::*;
+use infogive_sim::gridworld::GridDomain;
+use infogive_sim::zones::ZonesDomain;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Set by Ctrl-C: no new trial starts; finished ones are written out.
+pub static CANCELLED: AtomicBool = AtomicBool::new(false);
+
+/// Everything one trial produced.
+#[derive(Debug, Clone)]
+pub struct TrialResult {
+    /// Row index.
+    pub row: usize,
+    /// Trial index within the row.
+    pub trial: usize,
+    /// The trial's seed.
+    pub seed: u64,
+    /// The episode summary.
+    pub summary: EpisodeSummary,
+    /// Log messages.
+    pub messages: Vec<LogMessage>,
+    /// Slots the trial occupies on the log clock.
+    pub slots: u64,
+    /// Per step.
+    pub steps: Vec<StepData>,
+}
+
+/// Builds the simulated human for a domain's factors.
+pub struct HumanParts {
+    /// B_H⁰.
+    pub start: FactoredBelief,
+    /// T_H.
+    pub forward: SymmetricNoise,
+    /// R_H.
+    pub score: EntropyScore,
+}
+
+/// The human of `row` for a domain with these factor sizes.
+pub fn human_parts(row: &Row, sizes: &[usize]) -> Result<HumanParts> {
+    let layout = Layout::new(sizes)?;
+    let weights = Weights::repeated(&row.human.weights, sizes.len())?;
+    weights.check_layout(&layout, "human.weights")?;
+    Ok(HumanParts {
+        start: FactoredBelief::uniform(layout),
+        forward: SymmetricNoise::new(row.human.forward_epsilon)?,
+        score: EntropyScore::new(weights, row.human.score)?,
+    })
+}
+
+fn run_in<D: Domain>(
+    domain: &mut D,
+    exp: &Experiment,
+    row_index: usize,
+    row: &Row,
+    trial: usize,
+    seed: u64,
+    hook: Option<crate::records::StepHook<'_>>,
+) -> Result<TrialResult> {
+    let sizes: Vec<usize> = domain.factors().iter().map(|f| f.values.len()).collect();
+    let h = human_parts(row, &sizes)?;
+    let mut recorder = Recorder::new(trial, 0, seed, &row.label, &row.human, &exp.log);
+    recorder.after_step = hook;
+    let human = Human {
+        forward: &h.forward,
+        score: &h.score,
+        start: &h.start,
+    };
+    let config = EpisodeConfig {
+        step_cap: exp.step_cap,
+        mode: exp.mode,
+    };
+    let summary = run_episode(
+        domain,
+        &human,
+        &mut KnownScore(&h.score),
+        &config,
+        &mut recorder,
+    )
+    .with_context(|| format!("row {:?}, trial {trial} (seed {seed})", row.label))?;
+    Ok(TrialResult {
+        row: row_index,
+        trial,
+        seed,
+        summary,
+        slots: recorder.slots(),
+        messages: std::mem::take(&mut recorder.messages),
+        steps: std::mem::take(&mut recorder.steps),
+    })
+}
+
+/// Runs one trial of one row.
+pub fn run_trial(exp: &Experiment, row_index: usize, trial: usize) -> Result<TrialResult> {
+    let row = &exp.rows[row_index];
+    let seed = trial_seed(exp.seed, row_index, trial);
+    match &row.domain {
+        DomainSpec::Grid(g) => {
+            let mut d = GridDomain::new(g.clone(), seed).map_err(bad_input)?;
+            run_in(&mut d, exp, row_index, row, trial, seed, None)
+        }
+        DomainSpec::Zones(z) => {
+            let mut d = ZonesDomain::new((**z).clone(), seed).map_err(bad_input)?;
+            run_in(&mut d, exp, row_index, row, trial, seed, None)
+        }
+    }
+}
+
+/// One row's aggregate, as `summary.json` holds it.
+#[derive(Debug, Clone, Serialize)]
+pub struct RowSummary {
+    /// Label.
+    pub label: String,
+    /// Domain.
+    pub domain: String,
+    /// N.
+    pub n: usize,
+    /// M.
+    pub m: usize,
+    /// f.
+    pub f: String,
+    /// Trials finished.
+    pub trials: usize,
+    /// Σ R_H per episode.
+    pub human_score: MeanCi,
+    /// Information per timestep.
+    pub info_per_step: MeanCi,
+    /// Σ R_E per episode.
+    pub env_return: MeanCi,
+    /// Planning seconds per episode.
+    pub plan_runtime_s: MeanCi,
+    /// Steps per episode.
+    pub steps: MeanCi,
+    /// Fraction of episodes that reached a terminal state.
+    pub terminated_fraction: f64,
+}
+
+/// `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunSummary {
+    /// Experiment name.
+    pub experiment: String,
+    /// Base seed.
+    pub seed: u64,
+    /// Trials asked per row.
+    pub trials_per_row: usize,
+    /// Planner mode.
+    pub mode: String,
+    /// True when Ctrl-C stopped the run early (the rows hold the finished trials).
+    pub cancelled: bool,
+    /// Per row.
+    pub rows: Vec<RowSummary>,
+}
+
+/// Aggregates trial results per row.
+pub fn summarize(exp: &Experiment, results: &[TrialResult], cancelled: bool) -> RunSummary {
+    let rows = exp
+        .rows
+        .iter()
+        .enumerate()
+        .map(|(r, row)| {
+            let mine: Vec<&TrialResult> = results.iter().filter(|t| t.row == r).collect();
+            let col = |f: &dyn Fn(&EpisodeSummary) -> f64| {
+                MeanCi::of(&mine.iter().map(|t| f(&t.summary)).collect::<Vec<_>>())
+            };
+            let (n, m) = row.domain.n_m();
+            RowSummary {
+                label: row.label.clone(),
+                domain: row.domain.kind().into(),
+                n,
+                m,
+                f: row.human.score.f.name().into(),
+                trials: mine.len(),
+                human_score: col(&|s| s.human_score),
+                info_per_step: col(&|s| s.info_per_step),
+                env_return: col(&|s| s.env_return),
+                plan_runtime_s: col(&|s| s.plan_runtime_s),
+                steps: col(&|s| s.steps as f64),
+                terminated_fraction: if mine.is_empty() {
+                    0.0
+                } else {
+                    mine.iter().filter(|t| t.summary.terminated).count() as f64 / mine.len() as f64
+                },
+            }
+        })
+        .collect();
+    RunSummary {
+        experiment: exp.name.clone(),
+        seed: exp.seed,
+        trials_per_row: exp.trials,
+        mode: exp.mode.name().into(),
+        cancelled,
+        rows,
+    }
+}
+
+/// The header of `episodes.csv`.
+pub const EPISODES_HEADER: &str = "row,label,trial,seed,human_score,info_per_step,infos_given,steps,env_return,plan_runtime_s,plans,terminated";
+
+/// One line of `episodes.csv`.
+pub fn episode_line(exp: &Experiment, t: &TrialResult) -> String {
+    let s = &t.summary;
+    format!(
+        "{},\"{}\",{},{},{},{},{},{},{},{},{},{}",
+        t.row,
+        exp.rows[t.row].label.replace('"', "\"\""),
+        t.trial,
+        t.seed,
+        s.human_score,
+        s.info_per_step,
+        s.infos_given,
+        s.steps,
+        s.env_return,
+        s.plan_runtime_s,
+        s.plans,
+        s.terminated
+    )
+}
+
+/// Makes sure `dir` exists and can be written, before any work starts.
+pub fn prepare_out_dir(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| {
+        bad_input(format!(
+            "output folder {} cannot be created: {e}",
+            dir.display()
+        ))
+    })?;
+    let probe = dir.join(".infogive-write-test");
+    std::fs::write(&probe, b"ok").map_err(|e| {
+        bad_input(format!(
+            "output folder {} cannot be written: {e}",
+            dir.display()
+        ))
+    })?;
+    std::fs::remove_file(&probe).ok();
+    Ok(())
+}
+
+/// What `run` wrote.
+#[derive(Debug, Clone)]
+pub struct RunOutput {
+    /// The output folder.
+    pub dir: PathBuf,
+    /// The summary written to `summary.json`.
+    pub summary: RunSummary,
+    /// Every finished trial, in (row, trial) order.
+    pub results: Vec<TrialResult>,
+}
+
+/// Runs an experiment into `dir`: trials in parallel (in the current rayon pool), written
+/// in (row, trial) order, so outputs do not depend on the thread count.
+pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
+    prepare_out_dir(dir)?;
+    let jobs: Vec<(usize, usize)> = (0..exp.rows.len())
+        .flat_map(|r| (0..exp.trials).map(move |t| (r, t)))
+        .collect();
+    let bar = if std::io::stderr().is_terminal() {
+        indicatif::ProgressBar::new(jobs.len() as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} trials, {elapsed} elapsed, eta {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let scene = crate::scene_log::scene_schema(exp);
+    let mut topics = vec![Topic::Episode, Topic::Plan, Topic::Step, Topic::Summary];
+    if scene.is_some() {
+        topics.push(Topic::Scene);
+    }
+    let mut log = if exp.log.mcap {
+        Some(LogWriter::create(&dir.join("log.mcap"), &topics, scene)?)
+    } else {
+        None
+    };
+    let chunk = (rayon::current_num_threads() * 4).max(4);
+    let mut results: Vec<TrialResult> = Vec::with_capacity(jobs.len());
+    let mut failure = None;
+    for group in jobs.chunks(chunk) {
+        if CANCELLED.load(Ordering::SeqCst) {
+            break;
+        }
+        let outcomes: Vec<Option<Result<TrialResult>>> = group
+            .par_iter()
+            .map(|&(r, t)| {
+                if CANCELLED.load(Ordering::SeqCst) {
+                    return None;
+                }
+                let out = crate::scene_log::run_trial_logged(exp, r, t);
+                bar.inc(1);
+                Some(out)
+            })
+            .collect();
+        for outcome in outcomes.into_iter().flatten() {
+            match outcome {
+                Ok(mut res) => {
+                    if let Some(log) = log.as_mut() {
+                        log.write_trial(&res.messages, res.slots)?;
+                    }
+                    res.messages = Vec::new();
+                    results.push(res);
+                }
+                Err(e) => {
+                    failure.get_or_insert(e);
+                }
+            }
+        }
+        if failure.is_some() {
+            break;
+        }
+    }
+    bar.finish_and_clear();
+    let cancelled = CANCELLED.load(Ordering::SeqCst);
+    // Whatever happened, what finished goes to disk, whole.
+    if let Some(log) = log {
+        log.finish()?;
+    }
+    let summary = summarize(exp, &results, cancelled);
+    crate::write_atomically(
+        &dir.join("summary.json"),
+        (serde_json::to_string_pretty(&summary)? + "\n").as_bytes(),
+    )?;
+    let mut csv = String::from(EPISODES_HEADER);
+    csv.push('\n');
+    for t in &results {
+        csv.push_str(&episode_line(exp, t));
+        csv.push('\n');
+    }
+    crate::write_atomically(&dir.join("episodes.csv"), csv.as_bytes())?;
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    Ok(RunOutput {
+        dir: dir.to_path_buf(),
+        summary,
+        results,
+    })
+}

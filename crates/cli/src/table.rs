@@ -1,0 +1,101 @@
+//! `infogive table RESULTS_DIR`: Table 1 beside the paper's numbers.
+
+use crate::error::bad_input;
+use anyhow::{Context, Result};
+use serde_json::Value;
+use std::path::Path;
+
+/// One row of the paper's Table 1: (domain, N, M, f, score, info per step, runtime s).
+pub const PAPER_TABLE1: [(&str, usize, usize, &str, f64, f64, f64); 18] = [
+    ("gridworld", 4, 1, "identity", 375.0, 0.34, 6.2),
+    ("gridworld", 4, 5, "identity", 715.0, 0.25, 6.7),
+    ("gridworld", 6, 5, "identity", 919.0, 0.24, 24.1),
+    ("gridworld", 4, 1, "square", 13274.0, 0.25, 4.7),
+    ("gridworld", 4, 5, "square", 33222.0, 0.2, 6.7),
+    ("gridworld", 6, 5, "square", 41575.0, 0.19, 23.6),
+    ("gridworld", 4, 1, "log", 68.0, 0.39, 5.6),
+    ("gridworld", 4, 5, "log", 91.0, 0.32, 5.7),
+    ("gridworld", 6, 5, "log", 142.0, 0.3, 23.8),
+    ("zones", 5, 5, "identity", 362.0, 0.89, 0.4),
+    ("zones", 5, 10, "identity", 724.0, 1.12, 2.0),
+    ("zones", 10, 10, "identity", 806.0, 1.56, 48.4),
+    ("zones", 5, 5, "square", 37982.0, 0.52, 0.4),
+    ("zones", 5, 10, "square", 99894.0, 0.67, 1.8),
+    ("zones", 10, 10, "square", 109207.0, 0.71, 39.7),
+    ("zones", 5, 5, "log", 19.0, 1.05, 0.4),
+    ("zones", 5, 10, "log", 31.0, 1.39, 1.8),
+    ("zones", 10, 10, "log", 39.0, 1.7, 42.7),
+];
+
+/// The paper's row for (domain, N, M, f), if Table 1 has one.
+pub fn paper_row(domain: &str, n: usize, m: usize, f: &str) -> Option<(f64, f64, f64)> {
+    PAPER_TABLE1
+        .iter()
+        .find(|r| r.0 == domain && r.1 == n && r.2 == m && r.3 == f)
+        .map(|r| (r.4, r.5, r.6))
+}
+
+/// Renders `summary.json` of a results folder as Markdown and CSV (our numbers beside the
+/// paper's), writes `table.md` and `table.csv` there, and returns the Markdown.
+pub fn table(dir: &Path) -> Result<String> {
+    let path = dir.join("summary.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        bad_input(format!(
+            "{}: {e} (is this a results folder of `infogive run`?)",
+            path.display()
+        ))
+    })?;
+    let summary: Value =
+        serde_json::from_str(&text).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+    let rows = summary["rows"]
+        .as_array()
+        .context("summary.json has no rows")?;
+    let mut md = String::from(
+        "| experiment | score (ours) | 95% CI | score (paper) | ours/paper | info/step (ours) | info/step (paper) | plan s/episode (ours) | runtime s (paper) | paper/ours runtime |\n|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut csv = String::from(
+        "domain,n,m,f,trials,score,score_ci95_low,score_ci95_high,paper_score,score_ratio,info_per_step,paper_info_per_step,plan_runtime_s,paper_runtime_s,speedup\n",
+    );
+    for r in rows {
+        let domain = r["domain"].as_str().unwrap_or("");
+        let n = r["n"].as_u64().unwrap_or(0) as usize;
+        let m = r["m"].as_u64().unwrap_or(0) as usize;
+        let f = r["f"].as_str().unwrap_or("");
+        let score = r["human_score"]["mean"].as_f64().unwrap_or(f64::NAN);
+        let lo = r["human_score"]["ci95_low"].as_f64().unwrap_or(f64::NAN);
+        let hi = r["human_score"]["ci95_high"].as_f64().unwrap_or(f64::NAN);
+        let ips = r["info_per_step"]["mean"].as_f64().unwrap_or(f64::NAN);
+        let rt = r["plan_runtime_s"]["mean"].as_f64().unwrap_or(f64::NAN);
+        let trials = r["trials"].as_u64().unwrap_or(0);
+        let short = match f {
+            "identity" => "id",
+            "square" => "sq",
+            other => other,
+        };
+        match paper_row(domain, n, m, f) {
+            Some((ps, pi, pr)) => {
+                md.push_str(&format!(
+                    "| N={n} M={m} f={short} | {score:.0} | [{lo:.0}, {hi:.0}] | {ps:.0} | {:.2} | {ips:.3} | {pi} | {rt:.5} | {pr} | {:.0}× |\n",
+                    score / ps,
+                    pr / rt
+                ));
+                csv.push_str(&format!(
+                    "{domain},{n},{m},{f},{trials},{score},{lo},{hi},{ps},{},{ips},{pi},{rt},{pr},{}\n",
+                    score / ps,
+                    pr / rt
+                ));
+            }
+            None => {
+                md.push_str(&format!(
+                    "| N={n} M={m} f={short} | {score:.0} | [{lo:.0}, {hi:.0}] | – | – | {ips:.3} | – | {rt:.5} | – | – |\n"
+                ));
+                csv.push_str(&format!(
+                    "{domain},{n},{m},{f},{trials},{score},{lo},{hi},,,{ips},,{rt},,\n"
+                ));
+            }
+        }
+    }
+    crate::write_atomically(&dir.join("table.md"), md.as_bytes())?;
+    crate::write_atomically(&dir.join("table.csv"), csv.as_bytes())?;
+    Ok(md)
+}
