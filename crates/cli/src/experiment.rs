@@ -61,7 +61,7 @@ pub fn human_parts(row: &Row, sizes: &[usize]) -> Result<HumanParts> {
     })
 }
 
-fn run_in<D: Domain>(
+pub(crate) fn run_in<D: Domain>(
     domain: &mut D,
     exp: &Experiment,
     row_index: usize,

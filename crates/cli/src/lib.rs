@@ -12,9 +12,11 @@ pub mod fig2;
 pub mod mcap_log;
 pub mod problem;
 pub mod records;
+pub mod scene;
 pub mod scene_log;
 pub mod stats;
 pub mod table;
+pub mod topview;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
@@ -60,6 +62,18 @@ pub enum Command {
         /// Worker threads (default: all cores). Results do not depend on it.
         #[arg(long)]
         threads: Option<usize>,
+    },
+    /// Draw a top view of a zones scene (tables, objects, robot, cone, particles) as SVG and PNG:
+    /// the first trial of the config's first row, at the start and after `--steps` actions.
+    Topview {
+        /// A zones config.
+        config: PathBuf,
+        /// Output folder (default `results/<experiment name>`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Actions to take first (following the agent's plan).
+        #[arg(long, default_value_t = 0)]
+        steps: usize,
     },
     /// Print Table 1 for a results folder beside the paper's numbers (writes table.md, table.csv).
     Table {
@@ -164,6 +178,20 @@ pub fn run(cli: Cli) -> Result<()> {
                     output.dir.display()
                 );
             }
+            Ok(())
+        }
+        Command::Topview { config, out, steps } => {
+            let text = std::fs::read_to_string(&config)
+                .map_err(|e| error::bad_input(format!("{}: {e}", config.display())))?;
+            let stem = config
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("experiment");
+            let exp = config::Experiment::from_toml(&text, stem)?;
+            let dir = out.unwrap_or_else(|| PathBuf::from("results").join(&exp.name));
+            experiment::prepare_out_dir(&dir)?;
+            let (svg, png) = scene_log::draw_initial_scene(&exp, steps, &dir)?;
+            println!("{}\n{}", svg.display(), png.display());
             Ok(())
         }
         Command::Table { dir } => {

@@ -1,0 +1,766 @@
+//! `infogive learn CONFIG.toml [--out DIR] [--threads N]`: Algorithm 3's learning curves
+//! (Figures 3 and 4 of the paper).
+//!
+//! The config is `run`'s format (one row) plus a `[learn]` section (docs/LEARNING.md).
+//! Each trial runs `learn.episodes` episodes of the [`LearningAgent`], one fresh world per
+//! episode (seeded from the trial seed and the episode index), and on the same world the
+//! planner that knows R_H (the oracle, the reference line). Trials run in parallel; every
+//! output depends only on the config's seed, not on the thread count.
+
+use crate::config::{DomainSpec, Experiment, Row, trial_seed};
+use crate::curves::{self, Band};
+use crate::error::bad_input;
+use crate::experiment::{human_parts, prepare_out_dir};
+use crate::mcap_log::LogWriter;
+use crate::records::{LogMessage, Recorder, Topic};
+use anyhow::{Context, Result};
+use infogive_core::domain::Domain;
+use infogive_core::info::InfoSpace;
+use infogive_core::observer::{Observer, StepRecord};
+use infogive_core::prelude::*;
+use infogive_learn::prelude::*;
+use infogive_sim::gridworld::GridDomain;
+use infogive_sim::zones::ZonesDomain;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The most episodes a trial may ask for.
+pub const MAX_EPISODES: usize = 100_000;
+/// A window of this many episodes must reach the target ratio to count as recovered.
+pub const RECOVERY_WINDOW: usize = 3;
+/// The fraction of the oracle's score that counts as learned.
+pub const TARGET_RATIO: f64 = 0.9;
+
+/// `[learn.epsilon]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawEpsilon {
+    /// ε at the first episode (default 1).
+    pub start: f64,
+    /// The floor (default 0.01).
+    pub end: f64,
+    /// Episodes from start to end (default 20).
+    pub decay_episodes: f64,
+}
+
+impl Default for RawEpsilon {
+    fn default() -> Self {
+        Self {
+            start: 1.0,
+            end: 0.01,
+            decay_episodes: 20.0,
+        }
+    }
+}
+
+/// `[learn.mlp]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawMlp {
+    /// Hidden widths (default [100, 50]).
+    pub hidden: Vec<usize>,
+    /// Step size (default 0.1).
+    pub learning_rate: f64,
+    /// ℓ2 scale (default 1e-7).
+    pub l2: f64,
+    /// Batch rows (default 100).
+    pub batch: usize,
+}
+
+impl Default for RawMlp {
+    fn default() -> Self {
+        let m = MlpConfig::default();
+        Self {
+            hidden: m.hidden,
+            learning_rate: m.learning_rate,
+            l2: m.l2,
+            batch: m.batch_size,
+        }
+    }
+}
+
+/// `[[learn.changes]]`: the human's preferences change at an episode.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PreferenceChange {
+    /// The first episode (0-based) with the new weights.
+    pub episode: usize,
+    /// The new weights (same shape as `human.weights`).
+    pub weights: Vec<f64>,
+    /// ε restarts its decay from this value.
+    pub epsilon: f64,
+}
+
+/// `[learn]` as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawLearn {
+    /// Independent trials (default 5).
+    pub trials: usize,
+    /// Episodes per trial (default 60).
+    pub episodes: usize,
+    /// σ of the human's score noise (default 1).
+    pub noise_sigma: f64,
+    /// The ε schedule.
+    pub epsilon: RawEpsilon,
+    /// The network.
+    pub mlp: RawMlp,
+    /// History-based f: the network sees the previous step's bit (needs
+    /// `human.repeat_penalty` > 0). Default false.
+    pub history: bool,
+    /// The `given` bit in the network's input (default false).
+    pub given_bit: bool,
+    /// Targets are divided by this for training (default 1).
+    pub target_scale: f64,
+    /// Minibatch steps per timestep (default 1, Algorithm 3's).
+    pub train_steps: usize,
+    /// Preference changes, by episode.
+    pub changes: Vec<PreferenceChange>,
+}
+
+impl Default for RawLearn {
+    fn default() -> Self {
+        Self {
+            trials: 5,
+            episodes: 60,
+            noise_sigma: DEFAULT_NOISE_SIGMA,
+            epsilon: RawEpsilon::default(),
+            mlp: RawMlp::default(),
+            history: false,
+            given_bit: false,
+            target_scale: 1.0,
+            train_steps: 1,
+            changes: Vec::new(),
+        }
+    }
+}
+
+/// `[learn]`, checked.
+#[derive(Debug, Clone)]
+pub struct LearnConfig {
+    /// Trials.
+    pub trials: usize,
+    /// Episodes per trial.
+    pub episodes: usize,
+    /// The agent's settings.
+    pub agent: AgentConfig,
+    /// ε decay length, episodes.
+    pub decay_episodes: f64,
+    /// Preference changes, sorted by episode.
+    pub changes: Vec<PreferenceChange>,
+}
+
+fn out_of_range(key: &str, found: impl std::fmt::Display, allowed: &str) -> anyhow::Error {
+    bad_input(format!("{key} = {found} is out of range, allowed: {allowed}"))
+}
+
+impl LearnConfig {
+    /// Parses and checks `[learn]` (absent: all defaults) against the experiment's row.
+    pub fn from_table(table: Option<toml::Table>, row: &Row) -> Result<Self> {
+        let raw: RawLearn = match table {
+            None => RawLearn::default(),
+            Some(t) => RawLearn::deserialize(toml::Value::Table(t))
+                .map_err(|e| bad_input(format!("[learn]: {e}")))?,
+        };
+        if !(1..=crate::config::MAX_TRIALS).contains(&raw.trials) {
+            return Err(out_of_range(
+                "learn.trials",
+                raw.trials,
+                &format!("1..={}", crate::config::MAX_TRIALS),
+            ));
+        }
+        if !(1..=MAX_EPISODES).contains(&raw.episodes) {
+            return Err(out_of_range(
+                "learn.episodes",
+                raw.episodes,
+                &format!("1..={MAX_EPISODES}"),
+            ));
+        }
+        if !(raw.noise_sigma.is_finite() && raw.noise_sigma >= 0.0) {
+            return Err(out_of_range(
+                "learn.noise_sigma",
+                raw.noise_sigma,
+                "a finite number >= 0",
+            ));
+        }
+        let e = &raw.epsilon;
+        if !(0.0..=1.0).contains(&e.start) {
+            return Err(out_of_range("learn.epsilon.start", e.start, "[0, 1]"));
+        }
+        if !(e.end > 0.0 && e.end <= 1.0) {
+            return Err(out_of_range("learn.epsilon.end", e.end, "(0, 1]"));
+        }
+        if !(e.decay_episodes.is_finite() && e.decay_episodes > 0.0) {
+            return Err(out_of_range(
+                "learn.epsilon.decay_episodes",
+                e.decay_episodes,
+                "a finite number > 0",
+            ));
+        }
+        let epsilon = EpsilonSchedule::new(e.start, e.end, e.decay_episodes).map_err(bad_input)?;
+        let m = &raw.mlp;
+        let mlp = MlpConfig {
+            hidden: m.hidden.clone(),
+            learning_rate: m.learning_rate,
+            l2: m.l2,
+            batch_size: m.batch,
+            ..MlpConfig::default()
+        };
+        mlp.check()
+            .map_err(|e| bad_input(format!("learn.{}", e).replace("mlp.batch_size", "mlp.batch")))?;
+        if !(raw.target_scale.is_finite() && raw.target_scale > 0.0) {
+            return Err(out_of_range(
+                "learn.target_scale",
+                raw.target_scale,
+                "a finite number > 0",
+            ));
+        }
+        if !(1..=1000).contains(&raw.train_steps) {
+            return Err(out_of_range(
+                "learn.train_steps",
+                raw.train_steps,
+                "1..=1000",
+            ));
+        }
+        if raw.history && row.human.score.repeat_penalty <= 0.0 {
+            return Err(bad_input(
+                "learn.history = true needs human.repeat_penalty > 0 (the penalty for information on consecutive steps)",
+            ));
+        }
+        let mut changes = raw.changes.clone();
+        changes.sort_by_key(|c| c.episode);
+        for (i, c) in changes.iter().enumerate() {
+            if c.episode == 0 || c.episode >= raw.episodes {
+                return Err(out_of_range(
+                    &format!("learn.changes[{i}].episode"),
+                    c.episode,
+                    &format!("1..{} (within learn.episodes)", raw.episodes),
+                ));
+            }
+            if i > 0 && changes[i - 1].episode == c.episode {
+                return Err(bad_input(format!(
+                    "learn.changes: two changes at episode {}",
+                    c.episode
+                )));
+            }
+            if !(0.0..=1.0).contains(&c.epsilon) {
+                return Err(out_of_range(
+                    &format!("learn.changes[{i}].epsilon"),
+                    c.epsilon,
+                    "[0, 1]",
+                ));
+            }
+            if c.weights.len() != row.human.weights.len() {
+                return Err(bad_input(format!(
+                    "learn.changes[{i}].weights has {} entries, allowed: exactly {} (as human.weights)",
+                    c.weights.len(),
+                    row.human.weights.len()
+                )));
+            }
+            if let Some((j, w)) = c
+                .weights
+                .iter()
+                .enumerate()
+                .find(|(_, w)| !w.is_finite() || **w < 0.0)
+            {
+                return Err(out_of_range(
+                    &format!("learn.changes[{i}].weights[{j}]"),
+                    w,
+                    "a finite number >= 0",
+                ));
+            }
+        }
+        Ok(Self {
+            trials: raw.trials,
+            episodes: raw.episodes,
+            agent: AgentConfig {
+                mlp,
+                epsilon,
+                noise_sigma: raw.noise_sigma,
+                target_scale: raw.target_scale,
+                given_bit: raw.given_bit,
+                history: raw.history,
+                train_steps: raw.train_steps,
+                ..AgentConfig::default()
+            },
+            decay_episodes: e.decay_episodes,
+            changes,
+        })
+    }
+
+    /// The true weights in force at `episode`.
+    pub fn weights_at<'a>(&'a self, base: &'a [f64], episode: usize) -> &'a [f64] {
+        self.changes
+            .iter()
+            .rev()
+            .find(|c| c.episode <= episode)
+            .map_or(base, |c| &c.weights)
+    }
+}
+
+/// One line of `curves.csv`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CurvePoint {
+    /// Trial.
+    pub trial: usize,
+    /// Episode.
+    pub episode: usize,
+    /// Σ R_H of the learning agent.
+    pub learned_score: f64,
+    /// Σ R_H of the planner that knows R_H, on the same world.
+    pub oracle_score: f64,
+    /// ε in that episode.
+    pub epsilon: f64,
+    /// The learning agent's information per timestep.
+    pub info_per_step: f64,
+    /// The oracle's information per timestep.
+    pub oracle_info_per_step: f64,
+    /// Timesteps.
+    pub steps: usize,
+}
+
+/// Sums of the scores of given information per group (type or zone).
+#[derive(Debug, Clone, Default, PartialEq)]
+struct GroupSums {
+    learned: BTreeMap<usize, (f64, usize)>,
+    oracle: BTreeMap<usize, (f64, usize)>,
+}
+
+/// What one trial produced.
+struct TrialOut {
+    points: Vec<CurvePoint>,
+    /// Per episode: messages and clock slots.
+    logs: Vec<(Vec<LogMessage>, u64)>,
+    groups: GroupSums,
+    group_names: Vec<String>,
+}
+
+/// Collects (info, score) of each step.
+#[derive(Default)]
+struct Steps(Vec<(Option<usize>, f64)>);
+impl Observer for Steps {
+    fn step(&mut self, r: &StepRecord<'_>) {
+        self.0.push((r.info, r.score));
+    }
+}
+
+/// The value an information singles out: `At(T1, l)`/`NotAt(T1, l)` → T1,
+/// `In(O1, Z3)`/`NotIn(O1, Z3)` → Z3.
+fn singled_out(infos: &InfoSpace, j: usize, size: usize) -> usize {
+    let i = infos.get(j);
+    if i.values.len() == 1 || size < 2 {
+        i.values[0]
+    } else {
+        (0..size).find(|v| !i.values.contains(v)).unwrap_or(0)
+    }
+}
+
+fn add_groups(
+    map: &mut BTreeMap<usize, (f64, usize)>,
+    steps: &[(Option<usize>, f64)],
+    infos: &InfoSpace,
+    size: usize,
+) {
+    for &(info, score) in steps {
+        if let Some(j) = info {
+            let e = map.entry(singled_out(infos, j, size)).or_default();
+            e.0 += score;
+            e.1 += 1;
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_trial_in<D: Domain>(
+    make: &dyn Fn(u64) -> Result<D>,
+    exp: &Experiment,
+    row: &Row,
+    lc: &LearnConfig,
+    trial: usize,
+    seed: u64,
+) -> Result<TrialOut> {
+    let probe = make(trial_seed(seed, 1, 0))?;
+    let factors = probe.factors();
+    let sizes: Vec<usize> = factors.iter().map(|f| f.values.len()).collect();
+    let group_names = factors[0].values.clone();
+    let value_count = sizes[0];
+    drop(probe);
+    let belief_len: usize = sizes.iter().sum();
+    let mut agent = LearningAgent::new(belief_len, &lc.agent, trial_seed(seed, 2, 0))
+        .map_err(bad_input)?;
+    let config = EpisodeConfig {
+        step_cap: exp.step_cap,
+        mode: exp.mode,
+    };
+    let first_change = lc.changes.first().map_or(lc.episodes, |c| c.episode);
+    let by_type_from = (lc.decay_episodes.ceil() as usize).min(first_change.saturating_sub(1));
+    let mut out = TrialOut {
+        points: Vec::with_capacity(lc.episodes),
+        logs: Vec::with_capacity(lc.episodes),
+        groups: GroupSums::default(),
+        group_names,
+    };
+    let mut human_row = row.clone();
+    for episode in 0..lc.episodes {
+        if let Some(c) = lc.changes.iter().find(|c| c.episode == episode) {
+            agent.reset_epsilon(c.epsilon).map_err(bad_input)?;
+        }
+        human_row.human.weights = lc.weights_at(&row.human.weights, episode).to_vec();
+        let h = human_parts(&human_row, &sizes)?;
+        let human = Human {
+            forward: &h.forward,
+            score: &h.score,
+            start: &h.start,
+        };
+        let world = trial_seed(seed, 1, episode);
+        let epsilon = agent.epsilon();
+        let mut domain = make(world)?;
+        let infos = domain.info_space().clone();
+        let mut recorder = Recorder::new(
+            trial,
+            episode,
+            world,
+            &human_row.label,
+            &human_row.human,
+            &exp.log,
+        );
+        let learned = run_episode(&mut domain, &human, &mut agent, &config, &mut recorder)
+            .with_context(|| format!("trial {trial}, episode {episode} (world seed {world})"))?;
+        let mut oracle_steps = Steps::default();
+        let oracle = run_episode(
+            &mut make(world)?,
+            &human,
+            &mut KnownScore(&h.score),
+            &config,
+            &mut oracle_steps,
+        )
+        .with_context(|| format!("oracle, trial {trial}, episode {episode}"))?;
+        agent.next_episode();
+        if episode >= by_type_from && episode < first_change {
+            let steps: Vec<(Option<usize>, f64)> =
+                recorder.steps.iter().map(|s| (s.info, s.score)).collect();
+            add_groups(&mut out.groups.learned, &steps, &infos, value_count);
+            add_groups(&mut out.groups.oracle, &oracle_steps.0, &infos, value_count);
+        }
+        out.points.push(CurvePoint {
+            trial,
+            episode,
+            learned_score: learned.human_score,
+            oracle_score: oracle.human_score,
+            epsilon,
+            info_per_step: learned.info_per_step,
+            oracle_info_per_step: oracle.info_per_step,
+            steps: learned.steps,
+        });
+        let slots = recorder.slots();
+        out.logs.push((std::mem::take(&mut recorder.messages), slots));
+    }
+    Ok(out)
+}
+
+fn run_trial(exp: &Experiment, lc: &LearnConfig, trial: usize) -> Result<TrialOut> {
+    let row = &exp.rows[0];
+    let seed = trial_seed(exp.seed, 0, trial);
+    match &row.domain {
+        DomainSpec::Grid(g) => {
+            let make = |s: u64| GridDomain::new(g.clone(), s).map_err(bad_input);
+            run_trial_in(&make, exp, row, lc, trial, seed)
+        }
+        DomainSpec::Zones(z) => {
+            let make = |s: u64| ZonesDomain::new((**z).clone(), s).map_err(bad_input);
+            run_trial_in(&make, exp, row, lc, trial, seed)
+        }
+    }
+}
+
+/// The recovery after one preference change.
+#[derive(Debug, Clone, Serialize)]
+pub struct Recovery {
+    /// The change's episode.
+    pub episode: usize,
+    /// Episodes after the change until a window of [`RECOVERY_WINDOW`] episodes reaches
+    /// [`TARGET_RATIO`] of the oracle's mean score (none: not within the segment).
+    pub recovery_episodes: Option<usize>,
+    /// Mean learned / mean oracle over the segment's second half.
+    pub late_ratio: f64,
+}
+
+/// `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct LearnSummary {
+    /// Experiment name.
+    pub experiment: String,
+    /// Domain.
+    pub domain: String,
+    /// (N, M).
+    pub n: usize,
+    /// M.
+    pub m: usize,
+    /// Base seed.
+    pub seed: u64,
+    /// Trials.
+    pub trials: usize,
+    /// Episodes per trial.
+    pub episodes: usize,
+    /// Episodes of the ε decay.
+    pub decay_episodes: f64,
+    /// History bit in the model.
+    pub history: bool,
+    /// The episodes the after-decay figures average over: `[from, to)`.
+    pub after_decay_episodes: [usize; 2],
+    /// Mean learned score per episode after the decay.
+    pub after_decay_learned: f64,
+    /// Mean oracle score per episode over the same episodes.
+    pub after_decay_oracle: f64,
+    /// Their ratio (the target is ≥ 0.9).
+    pub after_decay_ratio: f64,
+    /// Episodes until a window first reaches the target ratio from the start.
+    pub learning_episodes: Option<usize>,
+    /// Per preference change.
+    pub changes: Vec<Recovery>,
+    /// Wall-clock seconds of the run.
+    pub runtime_s: f64,
+}
+
+/// Mean over trials per episode: (learned, oracle).
+fn episode_means(points: &[CurvePoint], episodes: usize) -> Vec<(f64, f64)> {
+    let mut sums = vec![(0.0, 0.0, 0usize); episodes];
+    for p in points {
+        let s = &mut sums[p.episode];
+        s.0 += p.learned_score;
+        s.1 += p.oracle_score;
+        s.2 += 1;
+    }
+    sums.iter()
+        .map(|&(a, b, n)| (a / n.max(1) as f64, b / n.max(1) as f64))
+        .collect()
+}
+
+fn ratio(means: &[(f64, f64)]) -> f64 {
+    let l: f64 = means.iter().map(|m| m.0).sum();
+    let o: f64 = means.iter().map(|m| m.1).sum();
+    if o == 0.0 { f64::NAN } else { l / o }
+}
+
+/// Episodes from `from` until a window of means in `[from, to)` reaches the target.
+fn recovery(means: &[(f64, f64)], from: usize, to: usize) -> Option<usize> {
+    (from..to).find_map(|s| {
+        let end = (s + RECOVERY_WINDOW).min(to);
+        (ratio(&means[s..end]) >= TARGET_RATIO).then_some(s - from)
+    })
+}
+
+/// Reads, checks and runs a learning config; writes every output into the folder.
+pub fn run_learn(config: &Path, out: Option<PathBuf>, threads: Option<usize>) -> Result<()> {
+    let text = std::fs::read_to_string(config)
+        .map_err(|e| bad_input(format!("{}: {e}", config.display())))?;
+    let stem = config
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("learn")
+        .to_string();
+    let mut raw: crate::config::RawConfig = toml::from_str(&text)
+        .map_err(|e| bad_input(format!("{}: {e}", config.display())))?;
+    if raw.rows.len() > 1 {
+        return Err(bad_input(format!(
+            "{}: learn takes one row, found {} [[rows]]",
+            config.display(),
+            raw.rows.len()
+        )));
+    }
+    let learn = raw.learn.take();
+    let exp = Experiment::from_raw(raw, &stem).with_context(|| format!("in {}", config.display()))?;
+    let lc = LearnConfig::from_table(learn, &exp.rows[0])
+        .with_context(|| format!("in {}", config.display()))?;
+    if threads == Some(0) {
+        return Err(bad_input("--threads = 0 is out of range, allowed: >= 1"));
+    }
+    let dir = out.unwrap_or_else(|| PathBuf::from("results").join(&exp.name));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .context("starting worker threads")?;
+    let summary = pool.install(|| learn_experiment(&exp, &lc, &dir))?;
+    println!(
+        "{}: {} trials x {} episodes in {}: after the decay learned/oracle = {:.3} ({:.1} / {:.1}){}",
+        summary.experiment,
+        summary.trials,
+        summary.episodes,
+        dir.display(),
+        summary.after_decay_ratio,
+        summary.after_decay_learned,
+        summary.after_decay_oracle,
+        summary
+            .changes
+            .iter()
+            .map(|c| format!(
+                "; change at {}: recovered in {}",
+                c.episode,
+                c.recovery_episodes
+                    .map_or("never".to_string(), |k| format!("{k} episodes"))
+            ))
+            .collect::<String>()
+    );
+    Ok(())
+}
+
+/// Runs the trials in the current rayon pool and writes the folder; returns the summary.
+pub fn learn_experiment(exp: &Experiment, lc: &LearnConfig, dir: &Path) -> Result<LearnSummary> {
+    prepare_out_dir(dir)?;
+    let started = std::time::Instant::now();
+    let trials: Vec<TrialOut> = (0..lc.trials)
+        .into_par_iter()
+        .map(|t| run_trial(exp, lc, t))
+        .collect::<Result<_>>()?;
+    let points: Vec<CurvePoint> = trials.iter().flat_map(|t| t.points.clone()).collect();
+
+    // curves.csv
+    let mut csv = String::from(
+        "trial,episode,learned_score,oracle_score,epsilon,info_per_step,oracle_info_per_step,steps\n",
+    );
+    for p in &points {
+        csv.push_str(&format!(
+            "{},{},{},{},{},{},{},{}\n",
+            p.trial,
+            p.episode,
+            p.learned_score,
+            p.oracle_score,
+            p.epsilon,
+            p.info_per_step,
+            p.oracle_info_per_step,
+            p.steps
+        ));
+    }
+    crate::write_atomically(&dir.join("curves.csv"), csv.as_bytes())?;
+
+    // by_type.csv
+    let row = &exp.rows[0];
+    let names = &trials[0].group_names;
+    let mut groups = GroupSums::default();
+    for t in &trials {
+        for (src, dst) in [
+            (&t.groups.learned, &mut groups.learned),
+            (&t.groups.oracle, &mut groups.oracle),
+        ] {
+            for (&k, &(s, n)) in src {
+                let e = dst.entry(k).or_default();
+                e.0 += s;
+                e.1 += n;
+            }
+        }
+    }
+    let group_word = match row.domain {
+        DomainSpec::Grid(_) => "type",
+        DomainSpec::Zones(_) => "zone",
+    };
+    let mut by_type = format!(
+        "{group_word},weight,learned_mean_score,learned_count,oracle_mean_score,oracle_count\n"
+    );
+    let mut bars = Vec::new();
+    for (k, name) in names.iter().enumerate() {
+        let (ls, ln) = groups.learned.get(&k).copied().unwrap_or_default();
+        let (os, on) = groups.oracle.get(&k).copied().unwrap_or_default();
+        if ln == 0 && on == 0 && name == "empty" {
+            continue;
+        }
+        let lm = if ln > 0 { ls / ln as f64 } else { 0.0 };
+        let om = if on > 0 { os / on as f64 } else { 0.0 };
+        by_type.push_str(&format!(
+            "{name},{},{lm},{ln},{om},{on}\n",
+            row.human.weights.get(k).copied().unwrap_or(f64::NAN)
+        ));
+        bars.push(curves::Bar {
+            label: format!(
+                "{name} (w={})",
+                row.human.weights.get(k).copied().unwrap_or(f64::NAN)
+            ),
+            learned: lm,
+            oracle: om,
+        });
+    }
+    crate::write_atomically(&dir.join("by_type.csv"), by_type.as_bytes())?;
+
+    // Plots.
+    let bands = Band::of(&points, lc.episodes);
+    let change_eps: Vec<usize> = lc.changes.iter().map(|c| c.episode).collect();
+    let title = format!(
+        "{}: {} (N={}, M={}), {} trials",
+        exp.name,
+        row.domain.kind(),
+        row.domain.n_m().0,
+        row.domain.n_m().1,
+        lc.trials
+    );
+    curves::draw_curves(&bands, &change_eps, &title, &dir.join("curves.svg"), &dir.join("curves.png"))?;
+    curves::draw_by_type(
+        &bars,
+        &format!("{}: mean score of given information by {group_word}", exp.name),
+        &dir.join("by_type.svg"),
+        &dir.join("by_type.png"),
+    )?;
+
+    // log.mcap
+    if exp.log.mcap {
+        let topics = [
+            Topic::Episode,
+            Topic::Plan,
+            Topic::Step,
+            Topic::Summary,
+            Topic::Train,
+        ];
+        let mut log = LogWriter::create(&dir.join("log.mcap"), &topics, None)?;
+        for t in &trials {
+            for (messages, slots) in &t.logs {
+                log.write_trial(messages, *slots)?;
+            }
+        }
+        log.finish()?;
+    }
+
+    // summary.json
+    let means = episode_means(&points, lc.episodes);
+    let first_change = lc.changes.first().map_or(lc.episodes, |c| c.episode);
+    let from = (lc.decay_episodes.ceil() as usize).min(first_change.saturating_sub(1));
+    let changes = lc
+        .changes
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let to = lc.changes.get(i + 1).map_or(lc.episodes, |n| n.episode);
+            let half = c.episode + (to - c.episode) / 2;
+            Recovery {
+                episode: c.episode,
+                recovery_episodes: recovery(&means, c.episode, to),
+                late_ratio: ratio(&means[half..to]),
+            }
+        })
+        .collect();
+    let (n, m) = row.domain.n_m();
+    let summary = LearnSummary {
+        experiment: exp.name.clone(),
+        domain: row.domain.kind().into(),
+        n,
+        m,
+        seed: exp.seed,
+        trials: lc.trials,
+        episodes: lc.episodes,
+        decay_episodes: lc.decay_episodes,
+        history: lc.agent.history,
+        after_decay_episodes: [from, first_change],
+        after_decay_learned: means[from..first_change].iter().map(|m| m.0).sum::<f64>()
+            / (first_change - from).max(1) as f64,
+        after_decay_oracle: means[from..first_change].iter().map(|m| m.1).sum::<f64>()
+            / (first_change - from).max(1) as f64,
+        after_decay_ratio: ratio(&means[from..first_change]),
+        learning_episodes: recovery(&means, 0, first_change),
+        changes,
+        runtime_s: started.elapsed().as_secs_f64(),
+    };
+    crate::write_atomically(
+        &dir.join("summary.json"),
+        (serde_json::to_string_pretty(&summary)? + "\n").as_bytes(),
+    )?;
+    Ok(summary)
+}

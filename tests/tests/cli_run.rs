@@ -1,0 +1,266 @@
+//! `infogive run` end to end on small configs, through the CLI's library entry.
+
+mod common;
+use common::*;
+use infogive_core::prelude::*;
+use serde_json::Value;
+
+fn write_config(dir: &std::path::Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+fn factors(v: &Value) -> Vec<Vec<f64>> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|f| {
+            f.as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn run_writes_outputs_and_the_log_agrees_with_the_core_math() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path(), "small.toml", SMALL_GRID);
+    let out = tmp.path().join("out");
+    assert_eq!(cli(&["run", &cfg, "--out", out.to_str().unwrap()]), 0);
+    for f in [
+        "summary.json",
+        "episodes.csv",
+        "log.mcap",
+        "table.md",
+        "table.csv",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    assert!(!out.join("log.mcap.tmp").exists());
+    let msgs = read_mcap(&out.join("log.mcap"));
+    let counts = topic_counts(&msgs);
+    let csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(lines.len(), 12, "2 rows × 6 trials");
+    assert_eq!(counts["/infogive/episode"], 12);
+    assert_eq!(counts["/infogive/summary"], 12);
+    let total_steps: usize = lines
+        .iter()
+        .map(|l| l.split(',').nth(7).unwrap().parse::<usize>().unwrap())
+        .sum();
+    assert_eq!(counts["/infogive/step"], total_steps);
+    let total_plans: usize = lines
+        .iter()
+        .map(|l| l.split(',').nth(10).unwrap().parse::<usize>().unwrap())
+        .sum();
+    assert_eq!(counts["/infogive/plan"], total_plans);
+
+    // Log time is simulated and never goes backwards.
+    let times: Vec<u64> = msgs.iter().map(|m| m.1).collect();
+    assert!(times.windows(2).all(|w| w[0] <= w[1]));
+
+    // Every logged step's human update and score agree with the core math.
+    let mut current: Option<(EntropyScore, SymmetricNoise, Vec<Value>)> = None;
+    let mut checked = 0;
+    for (topic, _, m) in &msgs {
+        match topic.as_str() {
+            "/infogive/episode" => {
+                let w = Weights::new(&factors(&m["weights"]), None).unwrap();
+                let p = ScoreParams {
+                    f: serde_json::from_value(m["score"]["f"].clone()).unwrap(),
+                    threshold: m["score"]["threshold"].as_f64().unwrap(),
+                    below_threshold: m["score"]["below_threshold"].as_f64().unwrap(),
+                    null: m["score"]["null"].as_f64().unwrap(),
+                    repeat_penalty: m["score"]["repeat_penalty"].as_f64().unwrap(),
+                };
+                let eps = m["forward_epsilon"].as_f64().unwrap();
+                current = Some((
+                    EntropyScore::new(w, p).unwrap(),
+                    SymmetricNoise::new(eps).unwrap(),
+                    m["info_space"].as_array().unwrap().clone(),
+                ));
+            }
+            "/infogive/step" => {
+                let (score, forward, _) = current.as_ref().unwrap();
+                let before =
+                    FactoredBelief::from_factors(&factors(&m["human_belief_before"]), "before")
+                        .unwrap();
+                let agent =
+                    FactoredBelief::from_factors(&factors(&m["agent_belief"]), "agent").unwrap();
+                let info = (!m["info"].is_null()).then(|| {
+                    Information::new(
+                        m["info"]["factor"].as_u64().unwrap() as usize,
+                        m["info"]["values"]
+                            .as_array()
+                            .unwrap()
+                            .iter()
+                            .map(|v| v.as_u64().unwrap() as usize)
+                            .collect(),
+                        "",
+                    )
+                });
+                let q = info.as_ref().map(|i| i.marginal(&agent));
+                if let Some(q) = q {
+                    assert!((q - m["marginal"].as_f64().unwrap()).abs() < 1e-12);
+                }
+                let after = human_update(forward, &before, info.as_ref().zip(q));
+                let logged_after = factors(&m["human_belief_after"]);
+                for (a, b) in after.as_flat().iter().zip(logged_after.concat()) {
+                    assert!((a - b).abs() < 1e-12);
+                }
+                let s = score.score(&ScoreInput {
+                    before: before.as_flat(),
+                    after: after.as_flat(),
+                    given: info.is_some(),
+                    previous_given: false,
+                });
+                assert!((s - m["score"].as_f64().unwrap()).abs() < 1e-9 * s.abs().max(1.0));
+                checked += 1;
+            }
+            _ => {}
+        }
+    }
+    assert_eq!(checked, total_steps);
+
+    // summary.json agrees with episodes.csv.
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for (r, row) in summary["rows"].as_array().unwrap().iter().enumerate() {
+        let scores: Vec<f64> = lines
+            .iter()
+            .filter(|l| l.split(',').next().unwrap() == r.to_string())
+            .map(|l| l.split(',').nth(4).unwrap().parse().unwrap())
+            .collect();
+        assert_eq!(row["trials"].as_u64().unwrap() as usize, scores.len());
+        let mean = scores.iter().sum::<f64>() / scores.len() as f64;
+        assert!(
+            (mean - row["human_score"]["mean"].as_f64().unwrap()).abs()
+                < 1e-9 * mean.abs().max(1.0)
+        );
+    }
+}
+
+#[test]
+fn the_same_seed_gives_the_same_results_with_1_and_2_threads() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path(), "small.toml", SMALL_GRID);
+    let mut logs = Vec::new();
+    let mut csvs = Vec::new();
+    for threads in ["1", "2"] {
+        let out = tmp.path().join(format!("out{threads}"));
+        assert_eq!(
+            cli(&[
+                "run",
+                &cfg,
+                "--out",
+                out.to_str().unwrap(),
+                "--threads",
+                threads
+            ]),
+            0
+        );
+        logs.push(
+            read_mcap(&out.join("log.mcap"))
+                .into_iter()
+                .map(|(t, time, v)| (t, time, without_wall_clock(v)))
+                .collect::<Vec<_>>(),
+        );
+        let csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+        // Drop the planning-time column.
+        csvs.push(
+            csv.lines()
+                .map(|l| {
+                    let mut c: Vec<&str> = l.split(',').collect();
+                    c.remove(9);
+                    c.join(",")
+                })
+                .collect::<Vec<_>>(),
+        );
+    }
+    assert_eq!(csvs[0], csvs[1]);
+    assert_eq!(logs[0].len(), logs[1].len());
+    for (a, b) in logs[0].iter().zip(&logs[1]) {
+        assert_eq!(a, b);
+    }
+}
+
+#[test]
+fn bad_configs_exit_with_code_2_name_the_key_and_write_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cases: [(&str, &str, &str); 7] = [
+        (
+            "unknown key",
+            "[human]\nweights = [1.0, 1.0, 1.0, 1.0, 1.0]\ncolour = 3\n",
+            "colour",
+        ),
+        (
+            "negative weight",
+            "[human]\nweights = [1.0, -1.0, 1.0, 1.0, 1.0]\n",
+            "human.weights[1]",
+        ),
+        (
+            "M > N²",
+            "[human]\nweights = [1.0, 1.0, 1.0, 1.0, 1.0]\n[gridworld]\nn = 2\nm = 5\n",
+            "m = 5",
+        ),
+        (
+            "epsilon",
+            "[human]\nweights = [1.0, 1.0, 1.0, 1.0, 1.0]\nforward_epsilon = 1.0\n",
+            "human.forward_epsilon",
+        ),
+        (
+            "unknown f",
+            "[human]\nweights = [1.0, 1.0, 1.0, 1.0, 1.0]\nf = \"cube\"\n",
+            "human.f",
+        ),
+        (
+            "zero trials",
+            "trials = 0\n[human]\nweights = [1.0, 1.0, 1.0, 1.0, 1.0]\n",
+            "trials",
+        ),
+        (
+            "weights length",
+            "[human]\nweights = [1.0, 1.0]\n",
+            "human.weights",
+        ),
+    ];
+    for (what, body, key) in cases {
+        let mut text = String::from("[domain]\nkind = \"gridworld\"\n");
+        if !body.contains("[gridworld]") {
+            text.push_str("[gridworld]\nn = 3\nm = 1\n");
+        }
+        let (pre, post) = body.split_at(body.find('[').unwrap());
+        let text = format!("{pre}{text}{post}");
+        let cfg = write_config(tmp.path(), "bad.toml", &text);
+        let out = tmp.path().join(format!("out-{}", what.replace(' ', "-")));
+        let args = [
+            "infogive",
+            "run",
+            cfg.as_str(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        let err = infogive_cli::run(clap::Parser::parse_from(args)).expect_err(what);
+        assert_eq!(infogive_cli::error::exit_code(&err), 2, "{what}: {err:#}");
+        assert!(
+            format!("{err:#}").contains(key),
+            "{what}: message {err:#} does not name {key}"
+        );
+        assert_eq!(cli(&args[1..]), 2, "{what}");
+        assert!(!out.exists(), "{what}: wrote {}", out.display());
+    }
+}
+
+#[test]
+fn an_unwritable_output_folder_is_an_error_before_any_work() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path(), "small.toml", SMALL_GRID);
+    let blocker = tmp.path().join("file");
+    std::fs::write(&blocker, b"x").unwrap();
+    let out = blocker.join("out");
+    assert_eq!(cli(&["run", &cfg, "--out", out.to_str().unwrap()]), 2);
+}
