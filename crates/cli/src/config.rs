@@ -110,6 +110,14 @@ pub struct RawPlanner {
     /// Node limit per layer in exact mode (default 1,000,000).
     #[serde(default = "default_max_nodes")]
     pub max_nodes: usize,
+    /// Timesteps the information planner looks ahead at once (default 128; 0: the whole
+    /// acting plan).
+    #[serde(default = "default_horizon")]
+    pub horizon: usize,
+}
+
+fn default_horizon() -> usize {
+    infogive_core::runner::EpisodeConfig::DEFAULT_INFO_HORIZON
 }
 
 fn default_mode() -> String {
@@ -128,6 +136,7 @@ impl Default for RawPlanner {
             mode: default_mode(),
             beam_width: default_beam(),
             max_nodes: default_max_nodes(),
+            horizon: default_horizon(),
         }
     }
 }
@@ -236,6 +245,8 @@ pub struct Experiment {
     pub step_cap: usize,
     /// Planner mode.
     pub mode: PlanMode,
+    /// Information planning horizon in timesteps (0: unlimited).
+    pub info_horizon: usize,
     /// Logging.
     pub log: LogConfig,
     /// The rows.
@@ -451,6 +462,7 @@ impl Experiment {
             trials: raw.trials,
             step_cap: raw.step_cap,
             mode,
+            info_horizon: raw.planner.horizon,
             log: raw.log.clone(),
             rows,
         })

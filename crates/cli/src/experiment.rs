@@ -82,6 +82,7 @@ pub(crate) fn run_in<D: Domain>(
     let config = EpisodeConfig {
         step_cap: exp.step_cap,
         mode: exp.mode,
+        info_horizon: exp.info_horizon,
     };
     let summary = run_episode(
         domain,

@@ -7,6 +7,16 @@
 //! the score R_H (§5.1), the information planner (Algorithm 2: a longest path through a
 //! DAG of human beliefs) and the determinize-and-replan runner over a domain trait.
 //!
+//! ## Start here: your own domain
+//!
+//! `examples/own_domain.rs` is the place to start: a small domain (three rooms, a gas leak,
+//! a human who cares most about room A) written against this crate's public traits alone —
+//! [`domain::Domain`] for the world and the agent's belief, [`runner::run_episode`] for
+//! determinize-and-replan, [`observer::Observer`] for what happens. Run it with
+//! `cargo run -p infogive-core --example own_domain`.
+//!
+//! ## The model in a few lines
+//!
 //! ```
 //! use infogive_core::prelude::*;
 //!

@@ -24,7 +24,7 @@ pub struct PlanRecord<'a> {
     /// The timestep the plan starts at.
     pub t: usize,
     /// Why the agent planned: `start`, `observation` (a violated determinization) or
-    /// `exhausted` (the acting plan ran out).
+    /// `exhausted` (the acting plan ran out) or `horizon` (the information window ran out).
     pub reason: &'static str,
     /// `exact` or `pruned`.
     pub mode: &'static str,

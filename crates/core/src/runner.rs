@@ -81,6 +81,15 @@ pub struct EpisodeConfig {
     pub step_cap: usize,
     /// The planner's mode.
     pub mode: PlanMode,
+    /// Timesteps of τ_{B_A} the information planner looks at once (0: the whole acting
+    /// plan). When a window is used up the next one is planned from the human's belief then
+    /// (a `horizon` plan); the acting plan is unaffected.
+    pub info_horizon: usize,
+}
+
+impl EpisodeConfig {
+    /// The default information horizon.
+    pub const DEFAULT_INFO_HORIZON: usize = 128;
 }
 
 impl Default for EpisodeConfig {
@@ -88,6 +97,7 @@ impl Default for EpisodeConfig {
         Self {
             step_cap: 10_000,
             mode: PlanMode::default(),
+            info_horizon: Self::DEFAULT_INFO_HORIZON,
         }
     }
 }
@@ -117,6 +127,7 @@ pub fn run_episode<D: Domain>(
     let mut human_belief = human.start.clone();
     let mut actions: VecDeque<D::Action> = VecDeque::new();
     let mut planned_infos: VecDeque<Option<usize>> = VecDeque::new();
+    let mut pending: VecDeque<FactoredBelief> = VecDeque::new();
     let mut summary = EpisodeSummary {
         env_return: 0.0,
         human_score: 0.0,
@@ -141,21 +152,31 @@ pub fn run_episode<D: Domain>(
                       agent: &dyn InfoAgent,
                       actions: &mut VecDeque<D::Action>,
                       planned_infos: &mut VecDeque<Option<usize>>,
+                      pending: &mut VecDeque<FactoredBelief>,
                       summary: &mut EpisodeSummary,
                       observer: &mut dyn Observer|
      -> Result<()> {
         let started = Instant::now();
-        let plan = domain.plan_actions(belief);
-        let mut trajectory = Vec::with_capacity(plan.len() + 1);
-        if include_current {
-            trajectory.push(domain.human_facing(belief));
+        if reason != "horizon" {
+            let plan = domain.plan_actions(belief);
+            pending.clear();
+            if include_current {
+                pending.push_back(domain.human_facing(belief));
+            }
+            let mut b = belief.clone();
+            for a in &plan {
+                let o = domain.predict(&b, a);
+                b = domain.update(&b, a, &o);
+                pending.push_back(domain.human_facing(&b));
+            }
+            *actions = plan.into();
         }
-        let mut b = belief.clone();
-        for a in &plan {
-            let o = domain.predict(&b, a);
-            b = domain.update(&b, a, &o);
-            trajectory.push(domain.human_facing(&b));
-        }
+        let window = if config.info_horizon == 0 {
+            pending.len()
+        } else {
+            config.info_horizon.min(pending.len())
+        };
+        let trajectory: Vec<FactoredBelief> = pending.drain(..window).collect();
         let problem = PlanProblem {
             forward: human.forward,
             score: agent.planning_score(),
@@ -179,7 +200,6 @@ pub fn run_episode<D: Domain>(
             stats: info_plan.stats,
             runtime_s,
         });
-        *actions = plan.into();
         *planned_infos = info_plan.infos.into();
         Ok(())
     };
@@ -195,6 +215,7 @@ pub fn run_episode<D: Domain>(
         agent,
         &mut actions,
         &mut planned_infos,
+        &mut pending,
         &mut summary,
         observer,
     )?;
@@ -212,6 +233,7 @@ pub fn run_episode<D: Domain>(
                 agent,
                 &mut actions,
                 &mut planned_infos,
+                &mut pending,
                 &mut summary,
                 observer,
             )?;
@@ -225,6 +247,24 @@ pub fn run_episode<D: Domain>(
         let predicted = domain.predict(&belief, &action);
         let outcome = domain.execute(&action)?;
         belief = domain.update(&belief, &action, &outcome.observation);
+        if planned_infos.is_empty() && !pending.is_empty() {
+            // The information window is used up: plan the next one from B_H now.
+            replan(
+                domain,
+                &belief,
+                &human_belief,
+                previous_given,
+                false,
+                t,
+                "horizon",
+                agent,
+                &mut actions,
+                &mut planned_infos,
+                &mut pending,
+                &mut summary,
+                observer,
+            )?;
+        }
         let mut planned = planned_infos.pop_front().flatten();
         if domain.violates(&predicted, &outcome.observation) && !domain.is_done() {
             replan(
@@ -238,6 +278,7 @@ pub fn run_episode<D: Domain>(
                 agent,
                 &mut actions,
                 &mut planned_infos,
+                &mut pending,
                 &mut summary,
                 observer,
             )?;

@@ -45,13 +45,15 @@ fn random_dist(rng: &mut ChaCha8Rng, n: usize) -> Vec<f64> {
     v
 }
 
-/// Like [`instance`], but τ_{B_A} comes from a Bayes-filter agent, as in both domains: a true
-/// state is drawn, and at each step the agent may observe one factor: a negative
+/// Like [`instance`], but shaped like both of the paper's domains: the human and the agent
+/// start uniform and τ_{B_A} comes from a Bayes-filter agent: a true state is drawn, and at each step the agent may observe one factor: a negative
 /// observation rules a value out, a positive one reveals the factor's true value.
 fn filtered_instance(seed: u64, max_t: usize) -> Instance {
     let mut i = instance(seed, max_t);
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
     let layout = i.start.layout().clone();
+    // Both beliefs start uniform, as in both of the paper's domains.
+    i.start = FactoredBelief::uniform(layout.clone());
     let truth: Vec<usize> = (0..layout.num_factors())
         .map(|k| rng.random_range(0..layout.size(k)))
         .collect();
@@ -264,9 +266,10 @@ fn pruned_reaches_99_percent_of_exact() {
     eprintln!("worst pruned/exact ratio: {worst}");
 }
 
-/// On adversarial trajectories (beliefs that jump at random, which no Bayes filter makes)
-/// the beam's estimate can mislead; it must still reach 99% of exact on average and 90%
-/// on every instance.
+/// On adversarial trajectories (beliefs that jump at random, which no Bayes filter makes,
+/// from random human beliefs) the beam's estimate can mislead; the beam alone (without the
+/// settled-factor heuristic, which such instances defeat by design) must still reach 99% of
+/// exact on average and 90% on every instance.
 #[test]
 fn pruned_is_robust_on_adversarial_trajectories() {
     let mut sum = 0.0;
@@ -277,6 +280,7 @@ fn pruned_is_robust_on_adversarial_trajectories() {
             .plan(&problem(&i, &i.score))
             .unwrap();
         let pruned = InfoPlanner::new(PlanMode::default())
+            .with_settled_skip(false)
             .plan(&problem(&i, &i.score))
             .unwrap();
         let ratio = 1.0 - (exact.score - pruned.score) / exact.score.abs().max(10.0);

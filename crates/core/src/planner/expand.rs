@@ -46,6 +46,32 @@ pub(crate) struct LayerContext<'a> {
     /// Per factor, the weighted entropy of the agent's final planned belief (the target of
     /// the optimistic estimate), when the estimate is on.
     pub targets: Option<&'a [f64]>,
+    /// The factors where some information may change a node's belief, ascending; `None`
+    /// means every factor. Exact: with an identity T_H a node's factor can differ from the
+    /// agent's only where the agent's belief has moved from the start belief.
+    pub live_factors: Option<&'a [usize]>,
+    /// Per factor, its informations in index order.
+    pub factor_infos: &'a [Vec<u32>],
+    /// The lowest-indexed information on a factor outside `live_factors` (all such are
+    /// identities at every node), if any.
+    pub silent_outside: Option<u32>,
+    /// Pruned mode, entropy form, identity T_H: skip settled factors. A factor is settled at a
+    /// node when its weighted entropy S_k(B_H) is below the threshold (an information on it
+    /// gains at most S_k(B_H), so each scores below the threshold now) and the human's belief
+    /// already allows every value the agent's does (nothing the human believes needs
+    /// correcting). Such edges are not scored (counted as pruned).
+    pub skip_below_threshold: bool,
+    /// τ_{B_A}[t], flat.
+    pub agent: &'a [f64],
+}
+
+impl LayerContext<'_> {
+    /// The factors to expand, ascending.
+    pub(crate) fn factors(&self) -> impl Iterator<Item = usize> + '_ {
+        let all = self.layout.num_factors();
+        let live = self.live_factors;
+        (0..live.map_or(all, <[usize]>::len)).map(move |i| live.map_or(i, |l| l[i]))
+    }
 }
 
 /// A worker's buffers, sized once for a layout and reused.
@@ -153,7 +179,7 @@ pub(crate) fn expand_node(
     g: f64,
     previous_given: bool,
     out: &mut [Candidate],
-) -> (usize, u64) {
+) -> (usize, u64, u64) {
     forward_into(ctx.layout, ctx.forward, belief, &mut scratch.forwarded);
     match ctx.score.entropy_form() {
         Some(es) => expand_entropy(
@@ -191,7 +217,7 @@ fn expand_entropy(
     g: f64,
     previous_given: bool,
     out: &mut [Candidate],
-) -> (usize, u64) {
+) -> (usize, u64, u64) {
     let layout = ctx.layout;
     let w = es.weights().as_flat();
     let identity = ctx.forward.is_identity();
@@ -251,68 +277,81 @@ fn expand_entropy(
         NULL_KEY,
         false,
     );
-    let mut silent: Option<u32> = None;
-    for j in 0..ctx.infos.len() {
-        let info = ctx.infos.get(j);
-        let k = info.factor;
-        let base = layout.range(k).start;
-        let mut m = 0.0;
-        for &v in &info.values {
-            m += s.forwarded[base + v];
-        }
-        let q = ctx.marginals[j];
-        if (q - m).abs() <= IDENTITY_TOLERANCE {
-            silent.get_or_insert(j as u32);
+    let mut silent: Option<u32> = ctx.silent_outside;
+    let threshold = es.params().threshold;
+    let mut skipped = 0u64;
+    for k in ctx.factors() {
+        if ctx.skip_below_threshold
+            && s.factor_entropy[k] < threshold
+            && layout
+                .range(k)
+                .all(|i| ctx.agent[i] <= 0.0 || s.forwarded[i] > 0.0)
+        {
+            skipped += ctx.factor_infos[k].len() as u64;
             continue;
         }
-        if s.factor_stamp[k] != s.stamp {
-            prepare_factor(es, w, layout, s, k);
-        }
-        let mut wh = 0.0;
-        let mut eh = 0.0;
-        for &v in &info.values {
-            wh += s.weighted[base + v];
-            eh += s.weighted_log[base + v];
-        }
-        let rest = s.factor_mass[k] - m;
-        let factor_entropy = if m > CLOSED_FORM_MIN_MASS && rest > CLOSED_FORM_MIN_MASS {
-            let alpha = q / m;
-            let beta = (1.0 - q) / rest;
-            let wn = s.factor_weighted[k] - wh;
-            let en = s.factor_weighted_log[k] - eh;
-            -es.weights().factor_weight(k)
-                * (x_ln_x(alpha) * wh + alpha * eh + x_ln_x(beta) * wn + beta * en)
-        } else {
-            // A side without mass: the spread rule, computed directly.
-            let r = layout.range(k);
-            s.edge_factor.clear();
-            s.edge_factor.extend_from_slice(&s.forwarded[r.clone()]);
-            jeffrey_update(&mut s.edge_factor, ctx.infos.mask(j), q);
-            let wk = es.weights().factor(k);
-            es.weights().factor_weight(k)
-                * s.edge_factor
-                    .iter()
-                    .zip(wk)
-                    .map(|(&p, &w)| w * neg_p_ln_p(p))
-                    .sum::<f64>()
-        };
-        let child_entropy = forwarded_entropy - s.factor_entropy[k] + factor_entropy;
-        let h = match ctx.targets {
-            Some(t) => {
-                h_forwarded - potential(es, s.factor_entropy[k] - t[k])
-                    + potential(es, factor_entropy - t[k])
+        for &j in &ctx.factor_infos[k] {
+            let j = j as usize;
+            let info = ctx.infos.get(j);
+            let base = layout.range(k).start;
+            let mut m = 0.0;
+            for &v in &info.values {
+                m += s.forwarded[base + v];
             }
-            None => 0.0,
-        };
-        edges += 1;
-        push(
-            out,
-            g + es.of_gain(entropy_before - child_entropy, true, previous_given),
-            h,
-            child_entropy,
-            j as u32 + 1,
-            true,
-        );
+            let q = ctx.marginals[j];
+            if (q - m).abs() <= IDENTITY_TOLERANCE {
+                silent = Some(silent.map_or(j as u32, |x| x.min(j as u32)));
+                continue;
+            }
+            if s.factor_stamp[k] != s.stamp {
+                prepare_factor(es, w, layout, s, k);
+            }
+            let mut wh = 0.0;
+            let mut eh = 0.0;
+            for &v in &info.values {
+                wh += s.weighted[base + v];
+                eh += s.weighted_log[base + v];
+            }
+            let rest = s.factor_mass[k] - m;
+            let factor_entropy = if m > CLOSED_FORM_MIN_MASS && rest > CLOSED_FORM_MIN_MASS {
+                let alpha = q / m;
+                let beta = (1.0 - q) / rest;
+                let wn = s.factor_weighted[k] - wh;
+                let en = s.factor_weighted_log[k] - eh;
+                -es.weights().factor_weight(k)
+                    * (x_ln_x(alpha) * wh + alpha * eh + x_ln_x(beta) * wn + beta * en)
+            } else {
+                // A side without mass: the spread rule, computed directly.
+                let r = layout.range(k);
+                s.edge_factor.clear();
+                s.edge_factor.extend_from_slice(&s.forwarded[r.clone()]);
+                jeffrey_update(&mut s.edge_factor, ctx.infos.mask(j), q);
+                let wk = es.weights().factor(k);
+                es.weights().factor_weight(k)
+                    * s.edge_factor
+                        .iter()
+                        .zip(wk)
+                        .map(|(&p, &w)| w * neg_p_ln_p(p))
+                        .sum::<f64>()
+            };
+            let child_entropy = forwarded_entropy - s.factor_entropy[k] + factor_entropy;
+            let h = match ctx.targets {
+                Some(t) => {
+                    h_forwarded - potential(es, s.factor_entropy[k] - t[k])
+                        + potential(es, factor_entropy - t[k])
+                }
+                None => 0.0,
+            };
+            edges += 1;
+            push(
+                out,
+                g + es.of_gain(entropy_before - child_entropy, true, previous_given),
+                h,
+                child_entropy,
+                j as u32 + 1,
+                true,
+            );
+        }
     }
     if let Some(j) = silent {
         edges += 1;
@@ -325,7 +364,7 @@ fn expand_entropy(
             true,
         );
     }
-    (n, edges)
+    (n, edges, skipped)
 }
 
 fn expand_generic(
@@ -336,7 +375,7 @@ fn expand_generic(
     g: f64,
     previous_given: bool,
     out: &mut [Candidate],
-) -> (usize, u64) {
+) -> (usize, u64, u64) {
     let width = belief.len();
     s.rows.clear();
     s.row_given.clear();
@@ -345,12 +384,15 @@ fn expand_generic(
     s.rows.extend_from_slice(&s.forwarded);
     s.row_given.push(false);
     s.row_keys.push(NULL_KEY);
-    let mut silent: Option<u32> = None;
-    for j in 0..ctx.infos.len() {
+    let mut silent: Option<u32> = ctx.silent_outside;
+    for j in ctx
+        .factors()
+        .flat_map(|k| ctx.factor_infos[k].iter().map(|&j| j as usize))
+    {
         let m = forwarded_mass(ctx, &s.forwarded, j);
         let q = ctx.marginals[j];
         if (q - m).abs() <= IDENTITY_TOLERANCE {
-            silent.get_or_insert(j as u32);
+            silent = Some(silent.map_or(j as u32, |x| x.min(j as u32)));
             continue;
         }
         let start = s.rows.len();
@@ -401,5 +443,5 @@ fn expand_generic(
             },
         };
     }
-    (count, count as u64)
+    (count, count as u64, 0)
 }

@@ -65,10 +65,11 @@ pub struct InfoPlanner {
     current: Layer,
     next: Layer,
     candidates: Vec<Candidate>,
-    counts: Vec<(usize, u64)>,
+    counts: Vec<(usize, u64, u64)>,
     ordered: Vec<Candidate>,
     marginals: Vec<f64>,
     child: Vec<f64>,
+    settled_skip: bool,
 }
 
 impl InfoPlanner {
@@ -84,7 +85,18 @@ impl InfoPlanner {
             ordered: Vec::new(),
             marginals: Vec::new(),
             child: Vec::new(),
+            settled_skip: true,
         }
+    }
+
+    /// Turns the settled-factor heuristic of pruned mode on (the default) or off: with an
+    /// identity T_H, informations on a factor whose weighted entropy is already below the
+    /// threshold are not scored, since each would score below the threshold now. It gives up
+    /// one kind of plan only: first raising the human's uncertainty at a penalty to then
+    /// remove it at a profit, which a planner for a human teammate should not pursue anyway.
+    pub fn with_settled_skip(mut self, on: bool) -> Self {
+        self.settled_skip = on;
+        self
     }
 
     /// The search mode.
@@ -106,27 +118,43 @@ impl InfoPlanner {
         // reaches after s: at best, what the human can still learn about k (no bound when the
         // plan ends).
         let factors = layout.num_factors();
-        let targets: Option<Vec<f64>> = match (self.mode, entropy_form) {
+        // Weighted entropy of every factor of τ, layer by layer (recomputed only where the
+        // factor changed), then its suffix minimum after each layer.
+        let agent_entropy: Option<Vec<f64>> = match (self.mode, entropy_form) {
             (PlanMode::Pruned { .. }, Some(es)) => {
                 let steps = problem.trajectory.len();
-                let mut t = vec![f64::INFINITY; steps * factors];
-                for s in (0..steps.saturating_sub(1)).rev() {
-                    let next = &problem.trajectory[s + 1];
+                let mut e = vec![0.0; steps * factors];
+                for s in 0..steps {
+                    let b = &problem.trajectory[s];
                     for k in 0..factors {
-                        let e = es.weights().factor_weight(k)
-                            * weighted_entropy_of(next.factor(k), es.weights().factor(k));
-                        let later = if s + 2 < steps {
-                            t[(s + 1) * factors + k]
-                        } else {
-                            f64::INFINITY
-                        };
-                        t[s * factors + k] = e.min(later);
+                        e[s * factors + k] =
+                            if s > 0 && b.factor(k) == problem.trajectory[s - 1].factor(k) {
+                                e[(s - 1) * factors + k]
+                            } else {
+                                es.weights().factor_weight(k)
+                                    * weighted_entropy_of(b.factor(k), es.weights().factor(k))
+                            };
                     }
                 }
-                Some(t)
+                Some(e)
             }
             _ => None,
         };
+        let targets: Option<Vec<f64>> = agent_entropy.as_ref().map(|e| {
+            let steps = problem.trajectory.len();
+            let mut t = vec![f64::INFINITY; steps * factors];
+            for s in (0..steps.saturating_sub(1)).rev() {
+                for k in 0..factors {
+                    let later = if s + 2 < steps {
+                        t[(s + 1) * factors + k]
+                    } else {
+                        f64::INFINITY
+                    };
+                    t[s * factors + k] = e[(s + 1) * factors + k].min(later);
+                }
+            }
+            t
+        });
 
         let mut stats = PlanStats {
             nodes: 1,
@@ -153,7 +181,42 @@ impl InfoPlanner {
         }
         self.current.given.push(history && problem.previous_given);
 
+        let mut factor_infos: Vec<Vec<u32>> = vec![Vec::new(); factors];
+        for (j, info) in problem.infos.iter().enumerate() {
+            factor_infos[info.factor].push(j as u32);
+        }
+        let track_live = problem.forward.is_identity();
+        let mut live = vec![false; factors];
+        let mut live_list: Vec<usize> = Vec::new();
+
         for (t, agent) in problem.trajectory.iter().enumerate() {
+            if track_live {
+                let mut added = false;
+                for (k, is_live) in live.iter_mut().enumerate() {
+                    if !*is_live
+                        && agent
+                            .factor(k)
+                            .iter()
+                            .zip(problem.start.factor(k))
+                            .any(|(a, b)| (a - b).abs() > crate::human::IDENTITY_TOLERANCE)
+                    {
+                        *is_live = true;
+                        added = true;
+                    }
+                }
+                if added {
+                    live_list.clear();
+                    live_list.extend((0..factors).filter(|&k| live[k]));
+                }
+            }
+            let silent_outside = if track_live {
+                (0..factors)
+                    .filter(|&k| !live[k])
+                    .filter_map(|k| factor_infos[k].first().copied())
+                    .min()
+            } else {
+                None
+            };
             self.marginals.clear();
             self.marginals
                 .extend(problem.infos.iter().map(|i| i.marginal(agent)));
@@ -166,11 +229,16 @@ impl InfoPlanner {
                 targets: targets
                     .as_deref()
                     .map(|all| &all[t * factors..(t + 1) * factors]),
+                live_factors: track_live.then_some(live_list.as_slice()),
+                factor_infos: &factor_infos,
+                silent_outside,
+                skip_below_threshold: self.settled_skip && targets.is_some() && track_live,
+                agent: agent.as_flat(),
             };
             let n_nodes = self.current.len();
             self.candidates
                 .resize(n_nodes * stride, Candidate::default());
-            self.counts.resize(n_nodes, (0, 0));
+            self.counts.resize(n_nodes, (0, 0, 0));
             let current = &self.current;
             self.candidates[..n_nodes * stride]
                 .par_chunks_mut(stride)
@@ -196,8 +264,9 @@ impl InfoPlanner {
                     },
                 );
             self.ordered.clear();
-            for (i, &(n, edges)) in self.counts[..n_nodes].iter().enumerate() {
+            for (i, &(n, edges, skipped)) in self.counts[..n_nodes].iter().enumerate() {
                 stats.edges += edges;
+                stats.pruned += skipped;
                 self.ordered
                     .extend_from_slice(&self.candidates[i * stride..i * stride + n]);
             }

@@ -1,0 +1,119 @@
+//! Whole episodes: the gridworld at Table 1's largest size (N = 6, M = 5) and past the paper
+//! (N = 20, M = 20), and the zones domain at N = 10, M = 10 (physics, queries, filter and
+//! planning included). Planning time per episode is printed once per instance.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use infogive_core::prelude::*;
+use infogive_sim::gridworld::{GridConfig, GridDomain};
+use infogive_sim::zones::{ZonesConfig, ZonesDomain};
+use std::hint::black_box;
+
+fn human_for<D: Domain>(
+    d: &D,
+    w: &[f64],
+    f: GainFn,
+) -> (FactoredBelief, SymmetricNoise, EntropyScore) {
+    let sizes: Vec<usize> = d.factors().iter().map(|f| f.values.len()).collect();
+    let layout = Layout::new(&sizes).unwrap();
+    let score = EntropyScore::new(
+        Weights::repeated(w, sizes.len()).unwrap(),
+        ScoreParams {
+            f,
+            ..ScoreParams::default()
+        },
+    )
+    .unwrap();
+    (
+        FactoredBelief::uniform(layout),
+        SymmetricNoise::new(0.0).unwrap(),
+        score,
+    )
+}
+
+fn grid_episode(n: usize, m: usize, seed: u64) -> EpisodeSummary {
+    let mut d = GridDomain::new(GridConfig::new(n, m), seed).unwrap();
+    let (start, forward, score) = human_for(&d, &[100.0, 10.0, 1.0, 1.0, 0.0], GainFn::Identity);
+    let human = Human {
+        forward: &forward,
+        score: &score,
+        start: &start,
+    };
+    run_episode(
+        &mut d,
+        &human,
+        &mut KnownScore(&score),
+        &EpisodeConfig::default(),
+        &mut NoObserver,
+    )
+    .unwrap()
+}
+
+fn zones_episode(n: usize, m: usize, seed: u64) -> EpisodeSummary {
+    let cfg = ZonesConfig {
+        n_zones: n,
+        n_objects: m,
+        ..ZonesConfig::default()
+    };
+    let mut d = ZonesDomain::new(cfg, seed).unwrap();
+    let w: Vec<f64> = (0..n)
+        .map(|z| [100.0, 50.0, 10.0, 10.0, 1.0][z % 5])
+        .collect();
+    let (start, forward, score) = human_for(&d, &w, GainFn::Identity);
+    let human = Human {
+        forward: &forward,
+        score: &score,
+        start: &start,
+    };
+    run_episode(
+        &mut d,
+        &human,
+        &mut KnownScore(&score),
+        &EpisodeConfig::default(),
+        &mut NoObserver,
+    )
+    .unwrap()
+}
+
+fn episodes(c: &mut Criterion) {
+    let mut g = c.benchmark_group("episode");
+    g.sample_size(20);
+    for (n, m) in [(4, 1), (6, 5)] {
+        let s = grid_episode(n, m, 1);
+        eprintln!(
+            "grid N={n} M={m} seed 1: {} steps, {} plans, planning {:.2} ms",
+            s.steps,
+            s.plans,
+            s.plan_runtime_s * 1e3
+        );
+        g.bench_function(format!("grid_N{n}_M{m}"), |b| {
+            b.iter(|| grid_episode(black_box(n), m, 1))
+        });
+    }
+    let s = zones_episode(10, 10, 1);
+    eprintln!(
+        "zones N=10 M=10 seed 1: {} steps, {} plans, planning {:.2} ms",
+        s.steps,
+        s.plans,
+        s.plan_runtime_s * 1e3
+    );
+    g.bench_function("zones_N10_M10", |b| {
+        b.iter(|| zones_episode(black_box(10), 10, 1))
+    });
+    g.finish();
+    let mut g = c.benchmark_group("scale");
+    g.sample_size(10);
+    let s = grid_episode(20, 20, 1);
+    eprintln!(
+        "grid N=20 M=20 seed 1: {} steps, {} plans, planning {:.1} ms",
+        s.steps,
+        s.plans,
+        s.plan_runtime_s * 1e3
+    );
+    g.bench_function("grid_N20_M20", |b| {
+        b.iter(|| grid_episode(black_box(20), 20, 1))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, episodes);
+criterion_main!(benches);
