@@ -89,7 +89,7 @@ fn planner(c: &mut Criterion) {
     }
     let inst = grid_sweep(4, 1, 7);
     let score = inst.score(GainFn::Square);
-    let short = &inst.trajectory[..12];
+    let short = &inst.trajectory[..9];
     let problem = PlanProblem {
         forward: &forward,
         score: &score,
@@ -107,7 +107,7 @@ fn planner(c: &mut Criterion) {
         let p = pool(threads);
         let mut planner = InfoPlanner::new(exact);
         g.bench_function(
-            BenchmarkId::new("exact_N4_first12", format!("{threads}t")),
+            BenchmarkId::new("exact_N4_first9", format!("{threads}t")),
             |b| b.iter(|| p.install(|| planner.plan(black_box(&problem)).unwrap())),
         );
     }
