@@ -29,10 +29,11 @@ pub(crate) struct Candidate {
     pub key: u32,
     /// Whether the edge gives information (the child's history bit).
     pub given: bool,
-    /// The marginal sent (2 for null, so null sorts first): among equal scores the planner
-    /// prefers the information the agent believes more, so it says `NotAt(T3, L)` with
-    /// probability 1 rather than the equivalent `At(T3, L)` with probability 0.
-    pub marginal: f64,
+    /// Position of this edge's information in the layer's order of (marginal descending,
+    /// index ascending), null first; set when the layer's candidates are gathered. Among
+    /// equal scores the planner so prefers the information the agent believes more: it says
+    /// `NotAt(T3, L)` with probability 1 rather than the equivalent `At(T3, L)` with 0.
+    pub rank: u32,
 }
 
 /// The per-layer facts every node's expansion shares.
@@ -249,7 +250,6 @@ fn expand_entropy(
     }
     let mut n = 0;
     let mut edges = 0u64;
-    let marginals = ctx.marginals;
     let mut push =
         |out: &mut [Candidate], total: f64, h: f64, entropy: f64, key: u32, given: bool| {
             out[n] = Candidate {
@@ -259,11 +259,7 @@ fn expand_entropy(
                 node,
                 key,
                 given,
-                marginal: if key == NULL_KEY {
-                    2.0
-                } else {
-                    marginals[key as usize - 1]
-                },
+                rank: 0,
             };
             n += 1;
         };
@@ -436,11 +432,7 @@ fn expand_generic(
             node,
             key: s.row_keys[i],
             given: s.row_given[i],
-            marginal: if s.row_keys[i] == NULL_KEY {
-                2.0
-            } else {
-                ctx.marginals[s.row_keys[i] as usize - 1]
-            },
+            rank: 0,
         };
     }
     (count, count as u64, 0)

@@ -69,6 +69,8 @@ pub struct InfoPlanner {
     ordered: Vec<Candidate>,
     marginals: Vec<f64>,
     child: Vec<f64>,
+    rank_order: Vec<u32>,
+    ranks: Vec<u32>,
     settled_skip: bool,
 }
 
@@ -85,6 +87,8 @@ impl InfoPlanner {
             ordered: Vec::new(),
             marginals: Vec::new(),
             child: Vec::new(),
+            rank_order: Vec::new(),
+            ranks: Vec::new(),
             settled_skip: true,
         }
     }
@@ -270,8 +274,23 @@ impl InfoPlanner {
                 self.ordered
                     .extend_from_slice(&self.candidates[i * stride..i * stride + n]);
             }
-            if !history {
-                for c in &mut self.ordered {
+            // Ranks: null first, then informations by marginal descending, index ascending.
+            self.rank_order.clear();
+            self.rank_order.extend(0..problem.infos.len() as u32);
+            let marginals = &self.marginals;
+            self.rank_order.sort_unstable_by(|&a, &b| {
+                marginals[b as usize]
+                    .total_cmp(&marginals[a as usize])
+                    .then(a.cmp(&b))
+            });
+            self.ranks.resize(problem.infos.len() + 1, 0);
+            self.ranks[0] = 0;
+            for (r, &j) in self.rank_order.iter().enumerate() {
+                self.ranks[j as usize + 1] = r as u32 + 1;
+            }
+            for c in &mut self.ordered {
+                c.rank = self.ranks[c.key as usize];
+                if !history {
                     c.given = false;
                 }
             }
@@ -442,20 +461,31 @@ impl InfoPlanner {
 /// The documented total order: priority descending, then parent node, then the marginal
 /// sent descending (null first), then information index.
 fn compare(a: &Candidate, b: &Candidate) -> Ordering {
-    b.priority
-        .total_cmp(&a.priority)
-        .then(a.node.cmp(&b.node))
-        .then(b.marginal.total_cmp(&a.marginal))
-        .then(a.key.cmp(&b.key))
+    order_key(a.priority, a).cmp(&order_key(b.priority, b))
+}
+
+/// Ascending for `f64::total_cmp` descending.
+#[inline]
+fn descending_bits(x: f64) -> u64 {
+    let bits = x.to_bits();
+    let ascending = if bits >> 63 == 1 {
+        !bits
+    } else {
+        bits | (1 << 63)
+    };
+    !ascending
+}
+
+/// The order as one integer: score descending, then node, then rank (which encodes null
+/// first, marginal descending, information index), so comparisons are integer compares.
+#[inline]
+fn order_key(score: f64, c: &Candidate) -> u128 {
+    ((descending_bits(score) as u128) << 64) | ((c.node as u128) << 32) | c.rank as u128
 }
 
 /// The same order on path score alone.
 fn compare_total(a: &Candidate, b: &Candidate) -> Ordering {
-    b.total
-        .total_cmp(&a.total)
-        .then(a.node.cmp(&b.node))
-        .then(b.marginal.total_cmp(&a.marginal))
-        .then(a.key.cmp(&b.key))
+    order_key(a.total, a).cmp(&order_key(b.total, b))
 }
 
 /// Puts the best `head` candidates (by `cmp`) first, in order, and returns how many leading
