@@ -16,6 +16,7 @@ pub mod scene;
 pub mod scene_log;
 pub mod stats;
 pub mod table;
+pub mod table_plot;
 pub mod topview;
 
 use anyhow::{Context, Result};

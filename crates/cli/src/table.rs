@@ -53,6 +53,7 @@ pub fn table(dir: &Path) -> Result<String> {
     let mut md = String::from(
         "| experiment | score (ours) | 95% CI | score (paper) | ours/paper | info/step (ours) | info/step (paper) | plan s/episode (ours) | runtime s (paper) | paper/ours runtime |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
+    let mut plot_rows = Vec::new();
     let mut csv = String::from(
         "domain,n,m,f,trials,score,score_ci95_low,score_ci95_high,paper_score,score_ratio,info_per_step,paper_info_per_step,plan_runtime_s,paper_runtime_s,speedup\n",
     );
@@ -74,6 +75,12 @@ pub fn table(dir: &Path) -> Result<String> {
         };
         match paper_row(domain, n, m, f) {
             Some((ps, pi, pr)) => {
+                plot_rows.push(crate::table_plot::PlotRow {
+                    label: format!("{n}/{m} {short}"),
+                    info_per_step: ips,
+                    paper_info_per_step: pi,
+                    score_ratio: score / ps,
+                });
                 md.push_str(&format!(
                     "| N={n} M={m} f={short} | {score:.0} | [{lo:.0}, {hi:.0}] | {ps:.0} | {:.2} | {ips:.3} | {pi} | {rt:.5} | {pr} | {:.0}× |\n",
                     score / ps,
@@ -94,6 +101,10 @@ pub fn table(dir: &Path) -> Result<String> {
                 ));
             }
         }
+    }
+    if !plot_rows.is_empty() {
+        let title = summary["experiment"].as_str().unwrap_or("Table 1");
+        crate::table_plot::draw_table(&plot_rows, title, &dir.join("table.svg"), &dir.join("table.png"))?;
     }
     crate::write_atomically(&dir.join("table.md"), md.as_bytes())?;
     crate::write_atomically(&dir.join("table.csv"), csv.as_bytes())?;
