@@ -89,7 +89,7 @@ pub struct EpisodeConfig {
 
 impl EpisodeConfig {
     /// The default information horizon.
-    pub const DEFAULT_INFO_HORIZON: usize = 128;
+    pub const DEFAULT_INFO_HORIZON: usize = 32;
 }
 
 impl Default for EpisodeConfig {
