@@ -110,7 +110,7 @@ pub struct RawPlanner {
     /// Node limit per layer in exact mode (default 1,000,000).
     #[serde(default = "default_max_nodes")]
     pub max_nodes: usize,
-    /// Timesteps the information planner looks ahead at once (default 128; 0: the whole
+    /// Timesteps the information planner looks ahead at once (default 32; 0: the whole
     /// acting plan).
     #[serde(default = "default_horizon")]
     pub horizon: usize,
