@@ -116,6 +116,12 @@ pub struct RawLearn {
     pub target_scale: f64,
     /// Minibatch steps per timestep (default 1, Algorithm 3's).
     pub train_steps: usize,
+    /// Sum the input features over factors per value (the human's weights are the same
+    /// for every factor); default false (the paper's input, one feature per entry).
+    pub fold_factors: bool,
+    /// Bound on the dataset D, rows (default none: unbounded); once full, new rows
+    /// replace the oldest, so stale scores leave D after a preference change.
+    pub capacity: Option<usize>,
     /// Preference changes, by episode.
     pub changes: Vec<PreferenceChange>,
 }
@@ -125,13 +131,15 @@ impl Default for RawLearn {
         Self {
             trials: 5,
             episodes: 60,
-            noise_sigma: DEFAULT_NOISE_SIGMA,
+            noise_sigma: infogive_learn::train::DEFAULT_NOISE_SIGMA,
             epsilon: RawEpsilon::default(),
             mlp: RawMlp::default(),
             history: false,
             given_bit: false,
             target_scale: 1.0,
             train_steps: 1,
+            fold_factors: false,
+            capacity: None,
             changes: Vec::new(),
         }
     }
@@ -153,7 +161,9 @@ pub struct LearnConfig {
 }
 
 fn out_of_range(key: &str, found: impl std::fmt::Display, allowed: &str) -> anyhow::Error {
-    bad_input(format!("{key} = {found} is out of range, allowed: {allowed}"))
+    bad_input(format!(
+        "{key} = {found} is out of range, allowed: {allowed}"
+    ))
 }
 
 impl LearnConfig {
@@ -208,8 +218,9 @@ impl LearnConfig {
             batch_size: m.batch,
             ..MlpConfig::default()
         };
-        mlp.check()
-            .map_err(|e| bad_input(format!("learn.{}", e).replace("mlp.batch_size", "mlp.batch")))?;
+        mlp.check().map_err(|e| {
+            bad_input(format!("learn.{}", e).replace("mlp.batch_size", "mlp.batch"))
+        })?;
         if !(raw.target_scale.is_finite() && raw.target_scale > 0.0) {
             return Err(out_of_range(
                 "learn.target_scale",
@@ -222,6 +233,13 @@ impl LearnConfig {
                 "learn.train_steps",
                 raw.train_steps,
                 "1..=1000",
+            ));
+        }
+        if raw.capacity == Some(0) {
+            return Err(out_of_range(
+                "learn.capacity",
+                0,
+                ">= 1, or absent for unbounded",
             ));
         }
         if raw.history && row.human.score.repeat_penalty <= 0.0 {
@@ -283,6 +301,9 @@ impl LearnConfig {
                 given_bit: raw.given_bit,
                 history: raw.history,
                 train_steps: raw.train_steps,
+                capacity: raw.capacity,
+                // Set per domain in `run_trial_in` (values per factor).
+                fold_values: raw.fold_factors.then_some(0),
                 ..AgentConfig::default()
             },
             decay_episodes: e.decay_episodes,
@@ -388,11 +409,21 @@ fn run_trial_in<D: Domain>(
     let value_count = sizes[0];
     drop(probe);
     let belief_len: usize = sizes.iter().sum();
-    let mut agent = LearningAgent::new(belief_len, &lc.agent, trial_seed(seed, 2, 0))
-        .map_err(bad_input)?;
+    let mut agent_config = lc.agent.clone();
+    if agent_config.fold_values.is_some() {
+        if sizes.iter().any(|&s| s != value_count) {
+            return Err(bad_input(
+                "learn.fold_factors = true needs every factor to have the same values",
+            ));
+        }
+        agent_config.fold_values = Some(value_count);
+    }
+    let mut agent =
+        LearningAgent::new(belief_len, &agent_config, trial_seed(seed, 2, 0)).map_err(bad_input)?;
     let config = EpisodeConfig {
         step_cap: exp.step_cap,
         mode: exp.mode,
+        info_horizon: exp.info_horizon,
     };
     let first_change = lc.changes.first().map_or(lc.episodes, |c| c.episode);
     let by_type_from = (lc.decay_episodes.ceil() as usize).min(first_change.saturating_sub(1));
@@ -455,7 +486,8 @@ fn run_trial_in<D: Domain>(
             steps: learned.steps,
         });
         let slots = recorder.slots();
-        out.logs.push((std::mem::take(&mut recorder.messages), slots));
+        out.logs
+            .push((std::mem::take(&mut recorder.messages), slots));
     }
     Ok(out)
 }
@@ -508,6 +540,15 @@ pub struct LearnSummary {
     pub decay_episodes: f64,
     /// History bit in the model.
     pub history: bool,
+    /// Input folded over factors.
+    pub fold_factors: bool,
+    /// Minibatch steps per timestep.
+    pub train_steps: usize,
+    /// Target scale.
+    pub target_scale: f64,
+    /// Mean learned / mean oracle over the last quarter of the episodes (or of the last
+    /// preference segment).
+    pub final_ratio: f64,
     /// The episodes the after-decay figures average over: `[from, to)`.
     pub after_decay_episodes: [usize; 2],
     /// Mean learned score per episode after the decay.
@@ -561,8 +602,8 @@ pub fn run_learn(config: &Path, out: Option<PathBuf>, threads: Option<usize>) ->
         .and_then(|s| s.to_str())
         .unwrap_or("learn")
         .to_string();
-    let mut raw: crate::config::RawConfig = toml::from_str(&text)
-        .map_err(|e| bad_input(format!("{}: {e}", config.display())))?;
+    let mut raw: crate::config::RawConfig =
+        toml::from_str(&text).map_err(|e| bad_input(format!("{}: {e}", config.display())))?;
     if raw.rows.len() > 1 {
         return Err(bad_input(format!(
             "{}: learn takes one row, found {} [[rows]]",
@@ -571,7 +612,8 @@ pub fn run_learn(config: &Path, out: Option<PathBuf>, threads: Option<usize>) ->
         )));
     }
     let learn = raw.learn.take();
-    let exp = Experiment::from_raw(raw, &stem).with_context(|| format!("in {}", config.display()))?;
+    let exp =
+        Experiment::from_raw(raw, &stem).with_context(|| format!("in {}", config.display()))?;
     let lc = LearnConfig::from_table(learn, &exp.rows[0])
         .with_context(|| format!("in {}", config.display()))?;
     if threads == Some(0) {
@@ -584,7 +626,7 @@ pub fn run_learn(config: &Path, out: Option<PathBuf>, threads: Option<usize>) ->
         .context("starting worker threads")?;
     let summary = pool.install(|| learn_experiment(&exp, &lc, &dir))?;
     println!(
-        "{}: {} trials x {} episodes in {}: after the decay learned/oracle = {:.3} ({:.1} / {:.1}){}",
+        "{}: {} trials x {} episodes in {}: after the decay learned/oracle = {:.3} ({:.1} / {:.1}), last quarter {:.3}{}",
         summary.experiment,
         summary.trials,
         summary.episodes,
@@ -592,6 +634,7 @@ pub fn run_learn(config: &Path, out: Option<PathBuf>, threads: Option<usize>) ->
         summary.after_decay_ratio,
         summary.after_decay_learned,
         summary.after_decay_oracle,
+        summary.final_ratio,
         summary
             .changes
             .iter()
@@ -693,10 +736,19 @@ pub fn learn_experiment(exp: &Experiment, lc: &LearnConfig, dir: &Path) -> Resul
         row.domain.n_m().1,
         lc.trials
     );
-    curves::draw_curves(&bands, &change_eps, &title, &dir.join("curves.svg"), &dir.join("curves.png"))?;
+    curves::draw_curves(
+        &bands,
+        &change_eps,
+        &title,
+        &dir.join("curves.svg"),
+        &dir.join("curves.png"),
+    )?;
     curves::draw_by_type(
         &bars,
-        &format!("{}: mean score of given information by {group_word}", exp.name),
+        &format!(
+            "{}: mean score of given information by {group_word}",
+            exp.name
+        ),
         &dir.join("by_type.svg"),
         &dir.join("by_type.png"),
     )?;
@@ -748,6 +800,14 @@ pub fn learn_experiment(exp: &Experiment, lc: &LearnConfig, dir: &Path) -> Resul
         episodes: lc.episodes,
         decay_episodes: lc.decay_episodes,
         history: lc.agent.history,
+        fold_factors: lc.agent.fold_values.is_some(),
+        train_steps: lc.agent.train_steps,
+        target_scale: lc.agent.target_scale,
+        final_ratio: {
+            let seg = lc.changes.last().map_or(0, |c| c.episode);
+            let from = lc.episodes - (lc.episodes - seg).div_ceil(4);
+            ratio(&means[from..])
+        },
         after_decay_episodes: [from, first_change],
         after_decay_learned: means[from..first_change].iter().map(|m| m.0).sum::<f64>()
             / (first_change - from).max(1) as f64,

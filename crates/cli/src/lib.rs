@@ -6,9 +6,11 @@
 #![warn(missing_docs)]
 
 pub mod config;
+pub mod curves;
 pub mod error;
 pub mod experiment;
 pub mod fig2;
+pub mod learn_cmd;
 pub mod mcap_log;
 pub mod problem;
 pub mod records;
@@ -88,6 +90,17 @@ pub enum Command {
         /// Write the plan here instead of stdout.
         #[arg(long)]
         out: Option<PathBuf>,
+    },
+    /// Learn the human's score online (Algorithm 3): learning curves, by-type scores, MCAP log.
+    Learn {
+        /// The TOML config (`run`'s format, one row, plus `[learn]`; see docs/LEARNING.md).
+        config: PathBuf,
+        /// Results folder (default `results/<experiment name>`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
     },
 }
 
@@ -200,6 +213,11 @@ pub fn run(cli: Cli) -> Result<()> {
             std::io::stdout().write_all(md.as_bytes())?;
             Ok(())
         }
+        Command::Learn {
+            config,
+            out,
+            threads,
+        } => learn_cmd::run_learn(&config, out, threads),
         Command::Plan { problem, out } => {
             let text = if problem.as_os_str() == "-" {
                 std::io::read_to_string(std::io::stdin())

@@ -104,7 +104,12 @@ pub fn table(dir: &Path) -> Result<String> {
     }
     if !plot_rows.is_empty() {
         let title = summary["experiment"].as_str().unwrap_or("Table 1");
-        crate::table_plot::draw_table(&plot_rows, title, &dir.join("table.svg"), &dir.join("table.png"))?;
+        crate::table_plot::draw_table(
+            &plot_rows,
+            title,
+            &dir.join("table.svg"),
+            &dir.join("table.png"),
+        )?;
     }
     crate::write_atomically(&dir.join("table.md"), md.as_bytes())?;
     crate::write_atomically(&dir.join("table.csv"), csv.as_bytes())?;

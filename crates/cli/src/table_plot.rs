@@ -35,7 +35,11 @@ pub fn draw_table(rows: &[PlotRow], title: &str, svg: &Path, png: &Path) -> Resu
     Ok(())
 }
 
-fn draw_on<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, rows: &[PlotRow], title: &str) -> Result<()>
+fn draw_on<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    rows: &[PlotRow],
+    title: &str,
+) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
@@ -49,7 +53,10 @@ where
         .max(0.1)
         * 1.35;
     let mut chart = ChartBuilder::on(&left)
-        .caption(format!("{title}: information per timestep"), ("sans-serif", 18))
+        .caption(
+            format!("{title}: information per timestep"),
+            ("sans-serif", 18),
+        )
         .margin(10)
         .x_label_area_size(45)
         .y_label_area_size(45)
@@ -78,14 +85,23 @@ where
     let paper = RGBColor(255, 127, 14);
     chart
         .draw_series(rows.iter().enumerate().map(|(i, r)| {
-            Rectangle::new([(i as f64 + 0.1, 0.0), (i as f64 + 0.48, r.info_per_step)], ours.filled())
+            Rectangle::new(
+                [(i as f64 + 0.1, 0.0), (i as f64 + 0.48, r.info_per_step)],
+                ours.filled(),
+            )
         }))
         .map_err(|e| anyhow::anyhow!("{e:?}"))?
         .label("ours")
         .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], ours.filled()));
     chart
         .draw_series(rows.iter().enumerate().map(|(i, r)| {
-            Rectangle::new([(i as f64 + 0.52, 0.0), (i as f64 + 0.9, r.paper_info_per_step)], paper.filled())
+            Rectangle::new(
+                [
+                    (i as f64 + 0.52, 0.0),
+                    (i as f64 + 0.9, r.paper_info_per_step),
+                ],
+                paper.filled(),
+            )
         }))
         .map_err(|e| anyhow::anyhow!("{e:?}"))?
         .label("paper")
@@ -126,11 +142,17 @@ where
     chart
         .draw_series(rows.iter().enumerate().map(|(i, r)| {
             let v = r.score_ratio.clamp(0.05, 20.0);
-            Rectangle::new([(i as f64 + 0.25, 0.05), (i as f64 + 0.75, v)], ours.filled())
+            Rectangle::new(
+                [(i as f64 + 0.25, 0.05), (i as f64 + 0.75, v)],
+                ours.filled(),
+            )
         }))
         .map_err(|e| anyhow::anyhow!("{e:?}"))?;
     chart
-        .draw_series(LineSeries::new([(0.0, 1.0), (n, 1.0)], BLACK.stroke_width(1)))
+        .draw_series(LineSeries::new(
+            [(0.0, 1.0), (n, 1.0)],
+            BLACK.stroke_width(1),
+        ))
         .map_err(|e| anyhow::anyhow!("{e:?}"))?;
     Ok(())
 }

@@ -52,6 +52,7 @@
 #![warn(missing_docs)]
 
 pub mod activation;
+pub mod agent;
 mod error;
 pub mod features;
 pub mod learned_score;
@@ -63,6 +64,7 @@ pub use error::{LearnError, Result};
 /// The names most users need.
 pub mod prelude {
     pub use crate::activation::Activation;
+    pub use crate::agent::{AgentConfig, LearningAgent};
     pub use crate::error::{LearnError, Result};
     pub use crate::features::FeatureSpec;
     pub use crate::learned_score::{LearnedScore, LearnedScoreConfig};
