@@ -24,10 +24,13 @@ fn main() {
         infos: &inst.infos,
         previous_given: false,
     };
-    let mut planner = InfoPlanner::new(PlanMode::default());
+    let beam = args.get(3).copied().unwrap_or(PlanMode::DEFAULT_BEAM_WIDTH);
+    let mut planner = InfoPlanner::new(PlanMode::Pruned { beam_width: beam });
     let mut times = Vec::new();
+    // Plan from inside the pool, as the CLI and the benches do.
+    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
     for _ in 0..reps {
-        let plan = planner.plan(&problem).unwrap();
+        let plan = pool.install(|| planner.plan(&problem)).unwrap();
         times.push(plan.stats.runtime_s);
     }
     times.sort_by(f64::total_cmp);

@@ -94,6 +94,16 @@ pub(crate) struct Scratch {
 }
 
 impl Scratch {
+    /// The belief width it was sized for.
+    pub(crate) fn width(&self) -> usize {
+        self.forwarded.len()
+    }
+
+    /// The number of factors it was sized for.
+    pub(crate) fn factors(&self) -> usize {
+        self.factor_entropy.len()
+    }
+
     pub(crate) fn new(layout: &Layout) -> Self {
         let f = layout.num_factors();
         Self {

@@ -8,7 +8,6 @@ use crate::error::{CoreError, Result};
 use crate::human::jeffrey_update;
 use crate::score::EntropyScore;
 use rayon::prelude::*;
-use std::cmp::Ordering;
 use std::collections::HashMap;
 use std::time::Instant;
 
@@ -66,11 +65,13 @@ pub struct InfoPlanner {
     next: Layer,
     candidates: Vec<Candidate>,
     counts: Vec<(usize, u64, u64)>,
-    ordered: Vec<Candidate>,
+    /// The layer's candidates as (order key, index into `candidates`).
+    order: Vec<(u128, u32)>,
     marginals: Vec<f64>,
     child: Vec<f64>,
     rank_order: Vec<u32>,
     ranks: Vec<u32>,
+    scratch: Option<Scratch>,
     settled_skip: bool,
 }
 
@@ -84,11 +85,12 @@ impl InfoPlanner {
             next: Layer::default(),
             candidates: Vec::new(),
             counts: Vec::new(),
-            ordered: Vec::new(),
+            order: Vec::new(),
             marginals: Vec::new(),
             child: Vec::new(),
             rank_order: Vec::new(),
             ranks: Vec::new(),
+            scratch: None,
             settled_skip: true,
         }
     }
@@ -244,35 +246,49 @@ impl InfoPlanner {
                 .resize(n_nodes * stride, Candidate::default());
             self.counts.resize(n_nodes, (0, 0, 0));
             let current = &self.current;
-            self.candidates[..n_nodes * stride]
-                .par_chunks_mut(stride)
-                .zip(self.counts[..n_nodes].par_iter_mut())
-                .enumerate()
-                .for_each_init(
-                    || Scratch::new(&layout),
-                    |scratch, (i, (out, count))| {
-                        *count = expand_node(
-                            &ctx,
-                            scratch,
-                            i as u32,
-                            &current.beliefs[i * width..(i + 1) * width],
-                            current.entropy[i],
-                            current
-                                .factor_entropy
-                                .get(i * factors..(i + 1) * factors)
-                                .unwrap_or(&[]),
-                            current.g[i],
-                            current.given[i],
-                            out,
-                        );
-                    },
-                );
-            self.ordered.clear();
-            for (i, &(n, edges, skipped)) in self.counts[..n_nodes].iter().enumerate() {
+            let expand_one = |scratch: &mut Scratch, i: usize, out: &mut [Candidate]| {
+                expand_node(
+                    &ctx,
+                    scratch,
+                    i as u32,
+                    &current.beliefs[i * width..(i + 1) * width],
+                    current.entropy[i],
+                    current
+                        .factor_entropy
+                        .get(i * factors..(i + 1) * factors)
+                        .unwrap_or(&[]),
+                    current.g[i],
+                    current.given[i],
+                    out,
+                )
+            };
+            // Small layers stay on this thread: handing them to the pool costs more than it saves.
+            let parallel = n_nodes >= 2 && n_nodes * stride >= PARALLEL_MIN_CANDIDATES;
+            if parallel {
+                self.candidates[..n_nodes * stride]
+                    .par_chunks_mut(stride)
+                    .zip(self.counts[..n_nodes].par_iter_mut())
+                    .enumerate()
+                    .for_each_init(
+                        || Scratch::new(&layout),
+                        |scratch, (i, (out, count))| *count = expand_one(scratch, i, out),
+                    );
+            } else {
+                let scratch = self.scratch.get_or_insert_with(|| Scratch::new(&layout));
+                if scratch.width() != layout.len() || scratch.factors() != factors {
+                    *scratch = Scratch::new(&layout);
+                }
+                for (i, (out, count)) in self.candidates[..n_nodes * stride]
+                    .chunks_mut(stride)
+                    .zip(self.counts[..n_nodes].iter_mut())
+                    .enumerate()
+                {
+                    *count = expand_one(scratch, i, out);
+                }
+            }
+            for &(_, edges, skipped) in &self.counts[..n_nodes] {
                 stats.edges += edges;
                 stats.pruned += skipped;
-                self.ordered
-                    .extend_from_slice(&self.candidates[i * stride..i * stride + n]);
             }
             // Ranks: null first, then informations by marginal descending, index ascending.
             self.rank_order.clear();
@@ -288,23 +304,57 @@ impl InfoPlanner {
             for (r, &j) in self.rank_order.iter().enumerate() {
                 self.ranks[j as usize + 1] = r as u32 + 1;
             }
-            for c in &mut self.ordered {
-                c.rank = self.ranks[c.key as usize];
-                if !history {
-                    c.given = false;
+            let ranks = &self.ranks;
+            let counts = &self.counts;
+            let finish = |chunk: &mut [Candidate], n: usize| {
+                for c in &mut chunk[..n] {
+                    c.rank = ranks[c.key as usize];
+                    if !history {
+                        c.given = false;
+                    }
                 }
+            };
+            if parallel {
+                self.candidates[..n_nodes * stride]
+                    .par_chunks_mut(stride)
+                    .zip(counts[..n_nodes].par_iter())
+                    .for_each(|(chunk, &(n, _, _))| finish(chunk, n));
+            } else {
+                for (chunk, &(n, _, _)) in self.candidates[..n_nodes * stride]
+                    .chunks_mut(stride)
+                    .zip(counts[..n_nodes].iter())
+                {
+                    finish(chunk, n);
+                }
+            }
+            let cands = &self.candidates;
+            let keys_of = |i: usize| {
+                (0..counts[i].0).map(move |j| {
+                    let idx = i * stride + j;
+                    (order_key(cands[idx].priority, &cands[idx]), idx as u32)
+                })
+            };
+            if parallel {
+                self.order = (0..n_nodes)
+                    .into_par_iter()
+                    .flat_map_iter(keys_of)
+                    .collect();
+            } else {
+                self.order.clear();
+                self.order.extend((0..n_nodes).flat_map(keys_of));
             }
             let keep = match self.mode {
                 PlanMode::Exact { max_nodes } => (max_nodes, true),
                 PlanMode::Pruned { beam_width } => (beam_width, false),
             };
             let sorted = if keep.1 {
-                full_order(&mut self.ordered, compare);
-                self.ordered.len()
+                full_order(&mut self.order);
+                self.order.len()
             } else {
-                partial_order(&mut self.ordered, keep.0.saturating_mul(8).max(64), compare)
+                partial_order(&mut self.order, keep.0.saturating_mul(4).max(64))
             };
-            let back = self.select(&layout, problem, keep, sorted, t, &mut stats)?;
+            let estimate_on = targets.is_some();
+            let back = self.select(&layout, problem, keep, sorted, estimate_on, t, &mut stats)?;
             self.layers_back.push(back);
             std::mem::swap(&mut self.current, &mut self.next);
         }
@@ -344,6 +394,7 @@ impl InfoPlanner {
         problem: &PlanProblem<'_>,
         (limit, exact): (usize, bool),
         mut sorted: usize,
+        estimate_on: bool,
         t: usize,
         stats: &mut PlanStats,
     ) -> Result<Vec<(u32, u32)>> {
@@ -363,25 +414,29 @@ impl InfoPlanner {
         // In pruned mode with the optimistic estimate on, the first part of the beam goes by
         // path score plus estimate and the rest by path score alone, so that a misleading
         // estimate cannot empty the beam of the best paths so far.
-        let by_estimate = if exact || self.ordered.iter().all(|c| c.priority == c.total) {
+        let by_estimate = if exact || !estimate_on {
             limit
         } else {
             limit - limit / 2
         };
         let mut switched = by_estimate == limit;
-        let mut cmp: fn(&Candidate, &Candidate) -> Ordering = compare;
-        for idx in 0..self.ordered.len() {
+        for idx in 0..self.order.len() {
             if !switched && self.next.len() == by_estimate {
-                cmp = compare_total;
-                let head = (limit - by_estimate).saturating_mul(8).max(64);
-                sorted = idx + partial_order(&mut self.ordered[idx..], head, cmp);
+                // The rest of the beam goes by path score alone: re-key what is left.
+                let cands = &self.candidates;
+                for e in &mut self.order[idx..] {
+                    let c = &cands[e.1 as usize];
+                    e.0 = order_key(c.total, c);
+                }
+                let head = (limit - by_estimate).saturating_mul(4).max(64);
+                sorted = idx + partial_order(&mut self.order[idx..], head);
                 switched = true;
             }
             if idx == sorted {
-                full_order(&mut self.ordered[sorted..], cmp);
-                sorted = self.ordered.len();
+                full_order(&mut self.order[sorted..]);
+                sorted = self.order.len();
             }
-            let c = self.ordered[idx];
+            let c = self.candidates[self.order[idx].1 as usize];
             if kept_by_bit[c.given as usize] == per_bit && self.next.len() < limit {
                 stats.pruned += 1;
                 continue;
@@ -390,7 +445,7 @@ impl InfoPlanner {
                 if exact {
                     return Err(CoreError::NodeLimit { limit, t });
                 }
-                stats.pruned += (self.ordered.len() - idx) as u64;
+                stats.pruned += (self.order.len() - idx) as u64;
                 break;
             }
             let parent = c.node as usize;
@@ -402,18 +457,18 @@ impl InfoPlanner {
             );
             if c.key != NULL_KEY {
                 let j = c.key as usize - 1;
-                let q = self.marginals[j];
                 let r = layout.range(problem.infos.get(j).factor);
-                jeffrey_update(&mut self.child[r], problem.infos.mask(j), q);
+                jeffrey_update(&mut self.child[r], problem.infos.mask(j), self.marginals[j]);
             }
             let hash = hash_belief(&self.child);
+            let child = &self.child[..];
             let duplicate = match seen.get(&(hash, c.given)) {
                 Some(&n) => {
                     let n = n as usize;
-                    self.next.beliefs[n * width..(n + 1) * width] == self.child[..]
+                    self.next.beliefs[n * width..(n + 1) * width] == *child
                         || (0..self.next.len()).any(|m| {
                             self.next.given[m] == c.given
-                                && self.next.beliefs[m * width..(m + 1) * width] == self.child[..]
+                                && self.next.beliefs[m * width..(m + 1) * width] == *child
                         })
                 }
                 None => false,
@@ -424,7 +479,7 @@ impl InfoPlanner {
             }
             seen.entry((hash, c.given))
                 .or_insert(self.next.len() as u32);
-            self.next.beliefs.extend_from_slice(&self.child);
+            self.next.beliefs.extend_from_slice(child);
             self.next.g.push(c.total);
             if let Some(es) = problem.score.entropy_form() {
                 let parent_row = parent * layout.num_factors()..(parent + 1) * layout.num_factors();
@@ -436,13 +491,10 @@ impl InfoPlanner {
                     if c.key != NULL_KEY {
                         let k = problem.infos.get(c.key as usize - 1).factor;
                         self.next.factor_entropy[start + k] = es.weights().factor_weight(k)
-                            * weighted_entropy_of(
-                                &self.child[layout.range(k)],
-                                es.weights().factor(k),
-                            );
+                            * weighted_entropy_of(&child[layout.range(k)], es.weights().factor(k));
                     }
                 } else {
-                    push_factor_entropies(es, layout, &self.child, &mut self.next.factor_entropy);
+                    push_factor_entropies(es, layout, child, &mut self.next.factor_entropy);
                 }
                 let total = self.next.factor_entropy[start..].iter().sum();
                 self.next.entropy.push(total);
@@ -458,12 +510,6 @@ impl InfoPlanner {
     }
 }
 
-/// The documented total order: priority descending, then parent node, then the marginal
-/// sent descending (null first), then information index.
-fn compare(a: &Candidate, b: &Candidate) -> Ordering {
-    order_key(a.priority, a).cmp(&order_key(b.priority, b))
-}
-
 /// Ascending for `f64::total_cmp` descending.
 #[inline]
 fn descending_bits(x: f64) -> u64 {
@@ -476,44 +522,39 @@ fn descending_bits(x: f64) -> u64 {
     !ascending
 }
 
-/// The order as one integer: score descending, then node, then rank (which encodes null
-/// first, marginal descending, information index), so comparisons are integer compares.
+/// The documented total order as one integer (ascending = better first): score descending,
+/// then parent node, then rank (null first, then marginal descending, then information
+/// index), so ordering is integer comparison.
 #[inline]
 fn order_key(score: f64, c: &Candidate) -> u128 {
     ((descending_bits(score) as u128) << 64) | ((c.node as u128) << 32) | c.rank as u128
 }
 
-/// The same order on path score alone.
-fn compare_total(a: &Candidate, b: &Candidate) -> Ordering {
-    order_key(a.total, a).cmp(&order_key(b.total, b))
-}
-
-/// Puts the best `head` candidates (by `cmp`) first, in order, and returns how many leading
-/// entries are in order; the rest are all worse than those. What `select` keeps is the same
-/// as after a full sort.
-fn partial_order(
-    cands: &mut [Candidate],
-    head: usize,
-    cmp: fn(&Candidate, &Candidate) -> Ordering,
-) -> usize {
-    if cands.len() > head.saturating_mul(2) {
-        cands.select_nth_unstable_by(head, cmp);
-        cands[..head].sort_unstable_by(cmp);
+/// Puts the best `head` entries first, in order, and returns how many leading entries are in
+/// order; the rest are all worse than those. What `select` keeps is the same as after a
+/// full sort.
+fn partial_order(order: &mut [(u128, u32)], head: usize) -> usize {
+    if order.len() > head.saturating_mul(2) {
+        order.select_nth_unstable_by_key(head, |e| e.0);
+        order[..head].sort_unstable_by_key(|e| e.0);
         head
     } else {
-        full_order(cands, cmp);
-        cands.len()
+        full_order(order);
+        order.len()
     }
 }
 
-/// Sorts all candidates; in parallel only when there are many.
-fn full_order(cands: &mut [Candidate], cmp: fn(&Candidate, &Candidate) -> Ordering) {
-    if cands.len() > PARALLEL_SORT_MIN {
-        cands.par_sort_unstable_by(cmp);
+/// Sorts all entries; in parallel only when there are many.
+fn full_order(order: &mut [(u128, u32)]) {
+    if order.len() > PARALLEL_SORT_MIN {
+        order.par_sort_unstable_by_key(|e| e.0);
     } else {
-        cands.sort_unstable_by(cmp);
+        order.sort_unstable_by_key(|e| e.0);
     }
 }
+
+/// Below this many candidates in a layer, expansion stays on the calling thread.
+const PARALLEL_MIN_CANDIDATES: usize = 4096;
 
 /// Below this many candidates a sequential sort beats rayon's.
 const PARALLEL_SORT_MIN: usize = 50_000;
