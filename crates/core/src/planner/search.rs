@@ -388,6 +388,7 @@ impl InfoPlanner {
 
     /// Walks the ordered candidates, materializes children, merges identical ones and keeps
     /// at most `limit` (an error in exact mode, a cut in pruned mode).
+    #[allow(clippy::too_many_arguments)] // one call site; the arguments are the layer's facts
     fn select(
         &mut self,
         layout: &Layout,
