@@ -74,11 +74,21 @@ fn zones_episode(n: usize, m: usize, seed: u64) -> EpisodeSummary {
     .unwrap()
 }
 
+/// Episodes run inside a rayon pool, as `infogive run` runs them (a planner called from
+/// outside any pool would hand every parallel layer to the pool and wait).
+fn pool() -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+}
+
 fn episodes(c: &mut Criterion) {
+    let pool = pool();
     let mut g = c.benchmark_group("episode");
     g.sample_size(20);
     for (n, m) in [(4, 1), (6, 5)] {
-        let s = grid_episode(n, m, 1);
+        let s = pool.install(|| grid_episode(n, m, 1));
         eprintln!(
             "grid N={n} M={m} seed 1: {} steps, {} plans, planning {:.2} ms",
             s.steps,
@@ -86,10 +96,10 @@ fn episodes(c: &mut Criterion) {
             s.plan_runtime_s * 1e3
         );
         g.bench_function(format!("grid_N{n}_M{m}"), |b| {
-            b.iter(|| grid_episode(black_box(n), m, 1))
+            b.iter(|| pool.install(|| grid_episode(black_box(n), m, 1)))
         });
     }
-    let s = zones_episode(10, 10, 1);
+    let s = pool.install(|| zones_episode(10, 10, 1));
     eprintln!(
         "zones N=10 M=10 seed 1: {} steps, {} plans, planning {:.2} ms",
         s.steps,
@@ -97,12 +107,12 @@ fn episodes(c: &mut Criterion) {
         s.plan_runtime_s * 1e3
     );
     g.bench_function("zones_N10_M10", |b| {
-        b.iter(|| zones_episode(black_box(10), 10, 1))
+        b.iter(|| pool.install(|| zones_episode(black_box(10), 10, 1)))
     });
     g.finish();
     let mut g = c.benchmark_group("scale");
     g.sample_size(10);
-    let s = grid_episode(20, 20, 1);
+    let s = pool.install(|| grid_episode(20, 20, 1));
     eprintln!(
         "grid N=20 M=20 seed 1: {} steps, {} plans, planning {:.1} ms",
         s.steps,
@@ -110,7 +120,7 @@ fn episodes(c: &mut Criterion) {
         s.plan_runtime_s * 1e3
     );
     g.bench_function("grid_N20_M20", |b| {
-        b.iter(|| grid_episode(black_box(20), 20, 1))
+        b.iter(|| pool.install(|| grid_episode(black_box(20), 20, 1)))
     });
     g.finish();
 }
