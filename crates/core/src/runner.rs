@@ -122,12 +122,17 @@ pub fn run_episode<D: Domain>(
         info_space: &infos,
         human_belief: human.start,
     });
-    let mut planner = InfoPlanner::new(config.mode);
+    let mut plans = Plans {
+        planner: InfoPlanner::new(config.mode),
+        config,
+        human,
+        infos: &infos,
+        actions: VecDeque::new(),
+        infos_ahead: VecDeque::new(),
+        pending: VecDeque::new(),
+    };
     let mut belief = domain.initial_belief();
     let mut human_belief = human.start.clone();
-    let mut actions: VecDeque<D::Action> = VecDeque::new();
-    let mut planned_infos: VecDeque<Option<usize>> = VecDeque::new();
-    let mut pending: VecDeque<FactoredBelief> = VecDeque::new();
     let mut summary = EpisodeSummary {
         env_return: 0.0,
         human_score: 0.0,
@@ -142,147 +147,68 @@ pub fn run_episode<D: Domain>(
     let true_entropy = human.score.entropy_form();
     let repeat_penalty = true_entropy.map_or(0.0, |e| e.params().repeat_penalty);
 
-    let mut replan = |domain: &mut D,
-                      belief: &D::Belief,
-                      human_belief: &FactoredBelief,
-                      previous_given: bool,
-                      include_current: bool,
-                      t: usize,
-                      reason: &'static str,
-                      agent: &dyn InfoAgent,
-                      actions: &mut VecDeque<D::Action>,
-                      planned_infos: &mut VecDeque<Option<usize>>,
-                      pending: &mut VecDeque<FactoredBelief>,
-                      summary: &mut EpisodeSummary,
-                      observer: &mut dyn Observer|
-     -> Result<()> {
-        let started = Instant::now();
-        if reason != "horizon" {
-            let plan = domain.plan_actions(belief);
-            pending.clear();
-            if include_current {
-                pending.push_back(domain.human_facing(belief));
-            }
-            let mut b = belief.clone();
-            for a in &plan {
-                let o = domain.predict(&b, a);
-                b = domain.update(&b, a, &o);
-                pending.push_back(domain.human_facing(&b));
-            }
-            *actions = plan.into();
-        }
-        let window = if config.info_horizon == 0 {
-            pending.len()
-        } else {
-            config.info_horizon.min(pending.len())
-        };
-        let trajectory: Vec<FactoredBelief> = pending.drain(..window).collect();
-        let problem = PlanProblem {
-            forward: human.forward,
-            score: agent.planning_score(),
-            start: human_belief,
-            trajectory: &trajectory,
-            infos: &infos,
-            previous_given,
-        };
-        let info_plan = planner.plan(&problem)?;
-        let runtime_s = started.elapsed().as_secs_f64();
-        summary.plan_runtime_s += runtime_s;
-        summary.plans += 1;
-        observer.plan(&PlanRecord {
-            t,
-            reason,
-            mode: config.mode.name(),
-            start_belief: human_belief,
-            agent_belief_trajectory: &trajectory,
-            planned_info: &info_plan.infos,
-            planned_score: info_plan.score,
-            stats: info_plan.stats,
-            runtime_s,
-        });
-        *planned_infos = info_plan.infos.into();
-        Ok(())
+    let at_start = Moment {
+        human_belief: &human_belief,
+        previous_given: false,
+        t: 0,
     };
-
-    replan(
+    plans.replan(
         domain,
         &belief,
-        &human_belief,
-        false,
-        false,
-        0,
-        "start",
+        at_start,
+        Reason::Start,
         agent,
-        &mut actions,
-        &mut planned_infos,
-        &mut pending,
         &mut summary,
         observer,
     )?;
     let mut t = 0;
     while t < config.step_cap && !domain.is_done() {
-        if actions.is_empty() {
-            replan(
+        let now = |human_belief| Moment {
+            human_belief,
+            previous_given,
+            t,
+        };
+        if plans.actions.is_empty() {
+            plans.replan(
                 domain,
                 &belief,
-                &human_belief,
-                previous_given,
-                false,
-                t,
-                "exhausted",
+                now(&human_belief),
+                Reason::Exhausted,
                 agent,
-                &mut actions,
-                &mut planned_infos,
-                &mut pending,
                 &mut summary,
                 observer,
             )?;
-            if actions.is_empty() {
-                break;
-            }
         }
-        let Some(action) = actions.pop_front() else {
+        let Some(action) = plans.actions.pop_front() else {
             break;
         };
         let predicted = domain.predict(&belief, &action);
         let outcome = domain.execute(&action)?;
         belief = domain.update(&belief, &action, &outcome.observation);
-        if planned_infos.is_empty() && !pending.is_empty() {
+        if plans.infos_ahead.is_empty() && !plans.pending.is_empty() {
             // The information window is used up: plan the next one from B_H now.
-            replan(
+            plans.replan(
                 domain,
                 &belief,
-                &human_belief,
-                previous_given,
-                false,
-                t,
-                "horizon",
+                now(&human_belief),
+                Reason::Horizon,
                 agent,
-                &mut actions,
-                &mut planned_infos,
-                &mut pending,
                 &mut summary,
                 observer,
             )?;
         }
-        let mut planned = planned_infos.pop_front().flatten();
+        let mut planned = plans.infos_ahead.pop_front().flatten();
         if domain.violates(&predicted, &outcome.observation) && !domain.is_done() {
-            replan(
+            plans.replan(
                 domain,
                 &belief,
-                &human_belief,
-                previous_given,
-                true,
-                t,
-                "observation",
+                now(&human_belief),
+                Reason::Observation,
                 agent,
-                &mut actions,
-                &mut planned_infos,
-                &mut pending,
                 &mut summary,
                 observer,
             )?;
-            planned = planned_infos.pop_front().flatten();
+            planned = plans.infos_ahead.pop_front().flatten();
         }
         let choice = agent.choose(planned, &infos);
         let agent_view = domain.human_facing(&belief);
@@ -338,4 +264,109 @@ pub fn run_episode<D: Domain>(
     };
     observer.episode_end(&summary);
     Ok(summary)
+}
+
+/// Why the agent (re)plans.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Reason {
+    /// The episode starts.
+    Start,
+    /// An observation violated the determinization: the acting plan is redone from the
+    /// updated belief, and τ starts with the current step.
+    Observation,
+    /// The acting plan ran out before the episode ended.
+    Exhausted,
+    /// The information window ran out: only the information plan is redone.
+    Horizon,
+}
+
+impl Reason {
+    fn name(self) -> &'static str {
+        match self {
+            Reason::Start => "start",
+            Reason::Observation => "observation",
+            Reason::Exhausted => "exhausted",
+            Reason::Horizon => "horizon",
+        }
+    }
+}
+
+/// The human's side of the state when planning.
+#[derive(Clone, Copy)]
+struct Moment<'a> {
+    human_belief: &'a FactoredBelief,
+    previous_given: bool,
+    t: usize,
+}
+
+/// The episode's plans: the acting plan, the information plan of the current window, and
+/// the predicted beliefs of the steps after the window.
+struct Plans<'a, D: Domain> {
+    planner: InfoPlanner,
+    config: &'a EpisodeConfig,
+    human: &'a Human<'a>,
+    infos: &'a InfoSpace,
+    actions: VecDeque<D::Action>,
+    infos_ahead: VecDeque<Option<usize>>,
+    pending: VecDeque<FactoredBelief>,
+}
+
+impl<D: Domain> Plans<'_, D> {
+    #[allow(clippy::too_many_arguments)] // the runner's state, borrowed separately
+    fn replan(
+        &mut self,
+        domain: &mut D,
+        belief: &D::Belief,
+        now: Moment<'_>,
+        reason: Reason,
+        agent: &dyn InfoAgent,
+        summary: &mut EpisodeSummary,
+        observer: &mut dyn Observer,
+    ) -> Result<()> {
+        let started = Instant::now();
+        if reason != Reason::Horizon {
+            let plan = domain.plan_actions(belief);
+            self.pending.clear();
+            if reason == Reason::Observation {
+                self.pending.push_back(domain.human_facing(belief));
+            }
+            let mut b = belief.clone();
+            for a in &plan {
+                let o = domain.predict(&b, a);
+                b = domain.update(&b, a, &o);
+                self.pending.push_back(domain.human_facing(&b));
+            }
+            self.actions = plan.into();
+        }
+        let window = match self.config.info_horizon {
+            0 => self.pending.len(),
+            h => h.min(self.pending.len()),
+        };
+        let trajectory: Vec<FactoredBelief> = self.pending.drain(..window).collect();
+        let problem = PlanProblem {
+            forward: self.human.forward,
+            score: agent.planning_score(),
+            start: now.human_belief,
+            trajectory: &trajectory,
+            infos: self.infos,
+            previous_given: now.previous_given,
+        };
+        let info_plan = self.planner.plan(&problem)?;
+        let runtime_s = started.elapsed().as_secs_f64();
+        summary.plan_runtime_s += runtime_s;
+        summary.plans += 1;
+        observer.plan(&PlanRecord {
+            t: now.t,
+            reason: reason.name(),
+            mode: self.config.mode.name(),
+            start_belief: now.human_belief,
+            agent_belief_trajectory: &trajectory,
+            planned_info: &info_plan.infos,
+            planned_score: info_plan.score,
+            stats: info_plan.stats,
+            runtime_s,
+        });
+        self.infos_ahead = info_plan.infos.into();
+        Ok(())
+    }
 }
