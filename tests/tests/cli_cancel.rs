@@ -1,0 +1,52 @@
+//! Ctrl-C during a sweep: what finished is on disk, the log is whole and readable, and the
+//! summary says the run was cut. (Its own test binary: the flag is process-wide.)
+
+mod common;
+use common::*;
+use std::sync::atomic::Ordering;
+
+#[test]
+fn a_cancelled_sweep_leaves_a_readable_log_and_the_finished_trials() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("small.toml");
+    std::fs::write(&cfg, SMALL_GRID.replace("trials = 6", "trials = 5000")).unwrap();
+    let out = tmp.path().join("out");
+    // Ctrl-C arrives shortly after the sweep starts.
+    let stopper = std::thread::spawn(|| {
+        std::thread::sleep(std::time::Duration::from_millis(150));
+        infogive_cli::experiment::CANCELLED.store(true, Ordering::SeqCst);
+    });
+    assert_eq!(
+        cli(&[
+            "run",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--threads",
+            "2"
+        ]),
+        0
+    );
+    stopper.join().unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+    let finished = csv.lines().count() - 1;
+    assert!(!out.join("log.mcap.tmp").exists());
+    let msgs = read_mcap(&out.join("log.mcap"));
+    let counts = topic_counts(&msgs);
+    assert_eq!(
+        counts.get("/infogive/summary").copied().unwrap_or(0),
+        finished,
+        "the log holds exactly the finished trials"
+    );
+    let rows: u64 = summary["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["trials"].as_u64().unwrap())
+        .sum();
+    assert_eq!(rows as usize, finished);
+    assert!(finished < 10_000, "the sweep was not cut");
+    assert_eq!(summary["cancelled"], true);
+}
