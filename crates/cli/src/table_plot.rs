@@ -19,6 +19,16 @@ pub struct PlotRow {
     pub score_ratio: f64,
 }
 
+/// The label of the bar centred at `x` (bars sit at i + 0.5), or nothing between bars.
+fn bar_label(labels: &[String], x: f64) -> String {
+    let i = (x - 0.5).round();
+    if (x - 0.5 - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < labels.len() {
+        labels[i as usize].clone()
+    } else {
+        String::new()
+    }
+}
+
 /// Draws both panels into `svg` and `png`.
 pub fn draw_table(rows: &[PlotRow], title: &str, svg: &Path, png: &Path) -> Result<()> {
     crate::topview::register_fonts();
@@ -68,14 +78,7 @@ where
         .disable_x_mesh()
         .max_light_lines(1)
         .x_labels(rows.len() * 2 + 1)
-        .x_label_formatter(&|x| {
-            let i = (x - 0.5).round();
-            if (x - 0.5 - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < labels.len() {
-                labels[i as usize].clone()
-            } else {
-                String::new()
-            }
-        })
+        .x_label_formatter(&|x| bar_label(&labels, *x))
         .x_label_style(("sans-serif", 12))
         .x_desc("N/M f")
         .y_desc("info / step")
@@ -127,14 +130,7 @@ where
         .disable_x_mesh()
         .max_light_lines(1)
         .x_labels(rows.len() * 2 + 1)
-        .x_label_formatter(&|x| {
-            let i = (x - 0.5).round();
-            if (x - 0.5 - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < labels.len() {
-                labels[i as usize].clone()
-            } else {
-                String::new()
-            }
-        })
+        .x_label_formatter(&|x| bar_label(&labels, *x))
         .x_label_style(("sans-serif", 12))
         .x_desc("N/M f")
         .draw()
