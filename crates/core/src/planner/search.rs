@@ -334,15 +334,10 @@ impl InfoPlanner {
                     (order_key(cands[idx].priority, &cands[idx]), idx as u32)
                 })
             };
-            if parallel {
-                self.order = (0..n_nodes)
-                    .into_par_iter()
-                    .flat_map_iter(keys_of)
-                    .collect();
-            } else {
-                self.order.clear();
-                self.order.extend((0..n_nodes).flat_map(keys_of));
-            }
+            // Into the reused buffer: a fresh vector per layer costs page faults, which on
+            // two threads cost more than the parallel collect saves.
+            self.order.clear();
+            self.order.extend((0..n_nodes).flat_map(keys_of));
             let keep = match self.mode {
                 PlanMode::Exact { max_nodes } => (max_nodes, true),
                 PlanMode::Pruned { beam_width } => (beam_width, false),
