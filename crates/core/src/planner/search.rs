@@ -291,10 +291,15 @@ impl InfoPlanner {
                 stats.pruned += skipped;
             }
             // Ranks: null first, then informations by marginal descending, index ascending.
-            self.rank_order.clear();
-            self.rank_order.extend(0..problem.infos.len() as u32);
+            // The previous layer's order is nearly right (few marginals change from one step to
+            // the next), and the stable sort is close to linear on nearly sorted input; the
+            // result is the same from any start, the order being total.
+            if self.rank_order.len() != problem.infos.len() || t == 0 {
+                self.rank_order.clear();
+                self.rank_order.extend(0..problem.infos.len() as u32);
+            }
             let marginals = &self.marginals;
-            self.rank_order.sort_unstable_by(|&a, &b| {
+            self.rank_order.sort_by(|&a, &b| {
                 marginals[b as usize]
                     .total_cmp(&marginals[a as usize])
                     .then(a.cmp(&b))
