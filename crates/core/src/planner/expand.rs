@@ -21,8 +21,6 @@ pub(crate) struct Candidate {
     pub total: f64,
     /// Ordering key: `total` plus the optimistic estimate (pruned mode), else `total`.
     pub priority: f64,
-    /// Weighted entropy of the child (entropy form only, else 0).
-    pub entropy: f64,
     /// Parent node index in its layer.
     pub node: u32,
     /// [`NULL_KEY`] or information index + 1.
@@ -260,26 +258,23 @@ fn expand_entropy(
     }
     let mut n = 0;
     let mut edges = 0u64;
-    let mut push =
-        |out: &mut [Candidate], total: f64, h: f64, entropy: f64, key: u32, given: bool| {
-            out[n] = Candidate {
-                total,
-                priority: total + h,
-                entropy,
-                node,
-                key,
-                given,
-                rank: 0,
-            };
-            n += 1;
+    let mut push = |out: &mut [Candidate], total: f64, h: f64, key: u32, given: bool| {
+        out[n] = Candidate {
+            total,
+            priority: total + h,
+            node,
+            key,
+            given,
+            rank: 0,
         };
+        n += 1;
+    };
     // Null: the child is the forwarded belief.
     edges += 1;
     push(
         out,
         g + es.of_gain(entropy_before - forwarded_entropy, false, previous_given),
         h_forwarded,
-        forwarded_entropy,
         NULL_KEY,
         false,
     );
@@ -353,7 +348,6 @@ fn expand_entropy(
                 out,
                 g + es.of_gain(entropy_before - child_entropy, true, previous_given),
                 h,
-                child_entropy,
                 j as u32 + 1,
                 true,
             );
@@ -365,7 +359,6 @@ fn expand_entropy(
             out,
             g + es.of_gain(entropy_before - forwarded_entropy, true, previous_given),
             h_forwarded,
-            forwarded_entropy,
             j + 1,
             true,
         );
@@ -438,7 +431,6 @@ fn expand_generic(
         *slot = Candidate {
             total,
             priority: total,
-            entropy: 0.0,
             node,
             key: s.row_keys[i],
             given: s.row_given[i],

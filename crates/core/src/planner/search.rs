@@ -69,6 +69,8 @@ pub struct InfoPlanner {
     order: Vec<(u128, u32)>,
     marginals: Vec<f64>,
     child: Vec<f64>,
+    /// The merge map of a layer, reused from layer to layer.
+    seen: HashMap<(u64, bool), u32>,
     rank_order: Vec<u32>,
     ranks: Vec<u32>,
     scratch: Option<Scratch>,
@@ -88,6 +90,7 @@ impl InfoPlanner {
             order: Vec::new(),
             marginals: Vec::new(),
             child: Vec::new(),
+            seen: HashMap::new(),
             rank_order: Vec::new(),
             ranks: Vec::new(),
             scratch: None,
@@ -402,7 +405,8 @@ impl InfoPlanner {
         let width = layout.len();
         self.next.clear();
         let mut back = Vec::new();
-        let mut seen: HashMap<(u64, bool), u32> = HashMap::new();
+        let mut seen = std::mem::take(&mut self.seen);
+        seen.clear();
         self.child.resize(width, 0.0);
         // With a history-based score, half the beam is reserved for each history bit, so
         // nodes that may give information next step without the repeat penalty survive.
@@ -488,7 +492,7 @@ impl InfoPlanner {
                 if problem.forward.is_identity() {
                     self.next
                         .factor_entropy
-                        .extend_from_within_other(&self.current.factor_entropy[parent_row]);
+                        .extend_from_slice(&self.current.factor_entropy[parent_row]);
                     if c.key != NULL_KEY {
                         let k = problem.infos.get(c.key as usize - 1).factor;
                         self.next.factor_entropy[start + k] = es.weights().factor_weight(k)
@@ -500,13 +504,15 @@ impl InfoPlanner {
                 let total = self.next.factor_entropy[start..].iter().sum();
                 self.next.entropy.push(total);
             } else {
-                self.next.entropy.push(c.entropy);
+                // Generic scores need no entropy in the nodes.
+                self.next.entropy.push(0.0);
             }
             self.next.given.push(c.given);
             back.push((c.node, c.key));
             kept_by_bit[c.given as usize] += 1;
             stats.nodes += 1;
         }
+        self.seen = seen;
         Ok(back)
     }
 }
@@ -567,17 +573,6 @@ fn push_factor_entropies(es: &EntropyScore, layout: &Layout, flat: &[f64], out: 
             es.weights().factor_weight(k)
                 * weighted_entropy_of(&flat[layout.range(k)], es.weights().factor(k)),
         );
-    }
-}
-
-/// `Vec::extend_from_slice` for a slice of another vector, as a named helper.
-trait ExtendFromOther {
-    fn extend_from_within_other(&mut self, src: &[f64]);
-}
-
-impl ExtendFromOther for Vec<f64> {
-    fn extend_from_within_other(&mut self, src: &[f64]) {
-        self.extend_from_slice(src);
     }
 }
 
