@@ -6,6 +6,7 @@
 //! |I| = 2·4·N² (+ null).
 #![warn(missing_docs)]
 
+use infogive_core::planner::PlanProblem;
 use infogive_core::prelude::*;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -36,6 +37,23 @@ impl SweepInstance {
             },
         )
         .expect("valid score")
+    }
+
+    /// The planning problem over the first `steps` steps of the sweep (all: `usize::MAX`).
+    pub fn problem<'a>(
+        &'a self,
+        forward: &'a dyn ForwardModel,
+        score: &'a dyn Score,
+        steps: usize,
+    ) -> PlanProblem<'a> {
+        PlanProblem {
+            forward,
+            score,
+            start: &self.start,
+            trajectory: &self.trajectory[..steps.min(self.trajectory.len())],
+            infos: &self.infos,
+            previous_given: false,
+        }
     }
 }
 

@@ -37,6 +37,24 @@ fn math(c: &mut Criterion) {
     g.finish();
 }
 
+/// Benchmarks one problem in one mode on 1 and 2 threads; the throughput is edges scored.
+fn on_threads(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    problem: &PlanProblem<'_>,
+    mode: PlanMode,
+) {
+    let edges = InfoPlanner::new(mode).plan(problem).unwrap().stats.edges;
+    g.throughput(Throughput::Elements(edges));
+    for threads in [1, 2] {
+        let p = pool(threads);
+        let mut planner = InfoPlanner::new(mode);
+        g.bench_function(BenchmarkId::new(name, format!("{threads}t")), |b| {
+            b.iter(|| p.install(|| planner.plan(black_box(problem)).unwrap()))
+        });
+    }
+}
+
 fn planner(c: &mut Criterion) {
     let mut g = c.benchmark_group("planner");
     g.sample_size(10);
@@ -44,73 +62,36 @@ fn planner(c: &mut Criterion) {
     for (n, m) in [(4, 1), (6, 5), (10, 5)] {
         let inst = grid_sweep(n, m, 7);
         let score = inst.score(GainFn::Identity);
-        let problem = PlanProblem {
-            forward: &forward,
-            score: &score,
-            start: &inst.start,
-            trajectory: &inst.trajectory,
-            infos: &inst.infos,
-            previous_given: false,
-        };
-        let mode = PlanMode::default();
-        let edges = InfoPlanner::new(mode).plan(&problem).unwrap().stats.edges;
-        g.throughput(Throughput::Elements(edges));
-        for threads in [1, 2] {
-            let p = pool(threads);
-            let mut planner = InfoPlanner::new(mode);
-            g.bench_function(
-                BenchmarkId::new(format!("pruned_N{n}_M{m}"), format!("{threads}t")),
-                |b| b.iter(|| p.install(|| planner.plan(black_box(&problem)).unwrap())),
-            );
-        }
+        let problem = inst.problem(&forward, &score, usize::MAX);
+        on_threads(
+            &mut g,
+            &format!("pruned_N{n}_M{m}"),
+            &problem,
+            PlanMode::default(),
+        );
     }
     // Wide layers: a wide beam on the N = 6 sweep (every layer ≥ 10k edges once the beam is
     // full), and exact search on the first cells of the N = 4 sweep.
     let inst = grid_sweep(6, 5, 7);
     let score = inst.score(GainFn::Identity);
-    let problem = PlanProblem {
-        forward: &forward,
-        score: &score,
-        start: &inst.start,
-        trajectory: &inst.trajectory,
-        infos: &inst.infos,
-        previous_given: false,
-    };
-    let wide = PlanMode::Pruned { beam_width: 256 };
-    let edges = InfoPlanner::new(wide).plan(&problem).unwrap().stats.edges;
-    g.throughput(Throughput::Elements(edges));
-    for threads in [1, 2] {
-        let p = pool(threads);
-        let mut planner = InfoPlanner::new(wide);
-        g.bench_function(
-            BenchmarkId::new("beam256_N6_M5", format!("{threads}t")),
-            |b| b.iter(|| p.install(|| planner.plan(black_box(&problem)).unwrap())),
-        );
-    }
+    let problem = inst.problem(&forward, &score, usize::MAX);
+    on_threads(
+        &mut g,
+        "beam256_N6_M5",
+        &problem,
+        PlanMode::Pruned { beam_width: 256 },
+    );
     let inst = grid_sweep(4, 1, 7);
     let score = inst.score(GainFn::Square);
-    let short = &inst.trajectory[..9];
-    let problem = PlanProblem {
-        forward: &forward,
-        score: &score,
-        start: &inst.start,
-        trajectory: short,
-        infos: &inst.infos,
-        previous_given: false,
-    };
-    let exact = PlanMode::Exact {
-        max_nodes: 2_000_000,
-    };
-    let edges = InfoPlanner::new(exact).plan(&problem).unwrap().stats.edges;
-    g.throughput(Throughput::Elements(edges));
-    for threads in [1, 2] {
-        let p = pool(threads);
-        let mut planner = InfoPlanner::new(exact);
-        g.bench_function(
-            BenchmarkId::new("exact_N4_first9", format!("{threads}t")),
-            |b| b.iter(|| p.install(|| planner.plan(black_box(&problem)).unwrap())),
-        );
-    }
+    let problem = inst.problem(&forward, &score, 9);
+    on_threads(
+        &mut g,
+        "exact_N4_first9",
+        &problem,
+        PlanMode::Exact {
+            max_nodes: 2_000_000,
+        },
+    );
     g.finish();
 }
 

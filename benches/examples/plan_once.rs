@@ -1,6 +1,6 @@
 //! Plans one grid-sweep instance many times (for profilers): `plan_once N M REPS`.
 use infogive_benches::grid_sweep;
-use infogive_core::planner::{InfoPlanner, PlanMode, PlanProblem};
+use infogive_core::planner::{InfoPlanner, PlanMode};
 use infogive_core::prelude::*;
 
 fn main() {
@@ -16,14 +16,7 @@ fn main() {
     let inst = grid_sweep(n, m, 7);
     let score = inst.score(GainFn::Identity);
     let forward = SymmetricNoise::new(0.0).unwrap();
-    let problem = PlanProblem {
-        forward: &forward,
-        score: &score,
-        start: &inst.start,
-        trajectory: &inst.trajectory,
-        infos: &inst.infos,
-        previous_given: false,
-    };
+    let problem = inst.problem(&forward, &score, usize::MAX);
     let beam = args.get(3).copied().unwrap_or(PlanMode::DEFAULT_BEAM_WIDTH);
     let mut planner = InfoPlanner::new(PlanMode::Pruned { beam_width: beam });
     let mut times = Vec::new();

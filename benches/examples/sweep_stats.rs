@@ -1,6 +1,6 @@
 //! Prints the planner's statistics on the grid-sweep instances (a quick look, not a bench).
 use infogive_benches::grid_sweep;
-use infogive_core::planner::{InfoPlanner, PlanMode, PlanProblem};
+use infogive_core::planner::{InfoPlanner, PlanMode};
 use infogive_core::prelude::*;
 
 fn main() {
@@ -9,14 +9,7 @@ fn main() {
         let inst = grid_sweep(n, m, 7);
         for f in [GainFn::Identity, GainFn::Square, GainFn::Log] {
             let score = inst.score(f);
-            let problem = PlanProblem {
-                forward: &forward,
-                score: &score,
-                start: &inst.start,
-                trajectory: &inst.trajectory,
-                infos: &inst.infos,
-                previous_given: false,
-            };
+            let problem = inst.problem(&forward, &score, usize::MAX);
             let plan = InfoPlanner::new(PlanMode::default())
                 .plan(&problem)
                 .unwrap();
@@ -36,14 +29,7 @@ fn main() {
     let inst = grid_sweep(4, 1, 7);
     let score = inst.score(GainFn::Square);
     for len in [8, 10, 12, 14] {
-        let problem = PlanProblem {
-            forward: &forward,
-            score: &score,
-            start: &inst.start,
-            trajectory: &inst.trajectory[..len],
-            infos: &inst.infos,
-            previous_given: false,
-        };
+        let problem = inst.problem(&forward, &score, len);
         match InfoPlanner::new(PlanMode::Exact {
             max_nodes: 2_000_000,
         })
