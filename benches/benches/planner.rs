@@ -70,17 +70,20 @@ fn planner(c: &mut Criterion) {
             PlanMode::default(),
         );
     }
-    // Wide layers: a wide beam on the N = 6 sweep (every layer ≥ 10k edges once the beam is
-    // full), and exact search on the first cells of the N = 4 sweep.
-    let inst = grid_sweep(6, 5, 7);
-    let score = inst.score(GainFn::Identity);
-    let problem = inst.problem(&forward, &score, usize::MAX);
-    on_threads(
-        &mut g,
-        "beam256_N6_M5",
-        &problem,
-        PlanMode::Pruned { beam_width: 256 },
-    );
+    // Wide layers: a wide beam on the N = 6 and N = 10 sweeps (every layer ≥ 10k edges once
+    // the beam is full: about 25k and 200k), and exact search on the first cells of the N = 4
+    // sweep.
+    for n in [6, 10] {
+        let inst = grid_sweep(n, 5, 7);
+        let score = inst.score(GainFn::Identity);
+        let problem = inst.problem(&forward, &score, usize::MAX);
+        on_threads(
+            &mut g,
+            &format!("beam256_N{n}_M5"),
+            &problem,
+            PlanMode::Pruned { beam_width: 256 },
+        );
+    }
     let inst = grid_sweep(4, 1, 7);
     let score = inst.score(GainFn::Square);
     let problem = inst.problem(&forward, &score, 9);

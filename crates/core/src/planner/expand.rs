@@ -27,11 +27,6 @@ pub(crate) struct Candidate {
     pub key: u32,
     /// Whether the edge gives information (the child's history bit).
     pub given: bool,
-    /// Position of this edge's information in the layer's order of (marginal descending,
-    /// index ascending), null first; set when the layer's candidates are gathered. Among
-    /// equal scores the planner so prefers the information the agent believes more: it says
-    /// `NotAt(T3, L)` with probability 1 rather than the equivalent `At(T3, L)` with 0.
-    pub rank: u32,
 }
 
 /// The per-layer facts every node's expansion shares.
@@ -89,12 +84,19 @@ pub(crate) struct Scratch {
     row_given: Vec<bool>,
     row_keys: Vec<u32>,
     row_scores: Vec<f64>,
+    /// The candidates of the node being expanded.
+    pub(crate) out: Vec<Candidate>,
 }
 
 impl Scratch {
     /// The belief width it was sized for.
     pub(crate) fn width(&self) -> usize {
         self.forwarded.len()
+    }
+
+    /// T_H of the node expanded last.
+    pub(crate) fn forwarded(&self) -> &[f64] {
+        &self.forwarded
     }
 
     /// The number of factors it was sized for.
@@ -119,6 +121,7 @@ impl Scratch {
             row_given: Vec::new(),
             row_keys: Vec::new(),
             row_scores: Vec::new(),
+            out: Vec::new(),
         }
     }
 }
@@ -265,7 +268,6 @@ fn expand_entropy(
             node,
             key,
             given,
-            rank: 0,
         };
         n += 1;
     };
@@ -434,7 +436,6 @@ fn expand_generic(
             node,
             key: s.row_keys[i],
             given: s.row_given[i],
-            rank: 0,
         };
     }
     (count, count as u64, 0)

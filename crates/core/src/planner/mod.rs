@@ -3,8 +3,9 @@
 //! Nodes are (human belief, timestep); an edge from (B_H, t) to (B_H', t + 1) exists for every
 //! information i (null included) with B_H' the result of T_H and Jeffrey's rule with the
 //! marginal τ_{B_A}[t](i); its weight is R_H(B_H, B_H'). The plan is the longest weighted path
-//! from the root (B_H⁰, 0) to the last layer. The search runs layer by layer: every node of a
-//! layer is expanded in parallel (rayon), candidates are ordered by a total order, and
+//! from the root (B_H⁰, 0) to the last layer. The search runs layer by layer: groups of a
+//! layer's nodes are built and expanded in parallel (rayon), candidates are walked in a total
+//! order (a merge of the groups' ordered lists), and
 //! children with bit-identical beliefs merge (the merge is exact: a node's future depends
 //! only on its belief, and on the previous step's information when the score uses history).
 //!
@@ -23,6 +24,8 @@
 
 mod brute;
 mod expand;
+mod layer;
+mod order;
 mod search;
 
 pub use brute::brute_force;

@@ -1,40 +1,19 @@
 //! The layer-by-layer longest-path search over the DAG of human beliefs.
 
-use super::expand::{Candidate, LayerContext, NULL_KEY, Scratch, expand_node, forward_into};
+use super::expand::{Candidate, LayerContext, NULL_KEY, Scratch, expand_node};
+use super::layer::{GroupWork, Layer, NodeBuilder, belief_hash};
+use super::order::{GroupOrder, Merger, Phase, Picked, order_key};
 use super::{InfoPlan, PlanMode, PlanProblem, PlanStats};
 use crate::belief::Layout;
 use crate::entropy::weighted_entropy_of;
 use crate::error::{CoreError, Result};
-use crate::human::jeffrey_update;
 use crate::score::EntropyScore;
-use rayon::prelude::*;
 use std::collections::HashMap;
+use std::collections::HashSet;
+use std::hash::{BuildHasherDefault, Hasher};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
-
-/// The nodes of one layer, flat: beliefs back to back, and per node its path score,
-/// weighted entropy and history bit.
-#[derive(Default)]
-struct Layer {
-    beliefs: Vec<f64>,
-    g: Vec<f64>,
-    entropy: Vec<f64>,
-    /// Per node, per factor weighted entropy (entropy-form scores only).
-    factor_entropy: Vec<f64>,
-    given: Vec<bool>,
-}
-
-impl Layer {
-    fn clear(&mut self) {
-        self.beliefs.clear();
-        self.g.clear();
-        self.entropy.clear();
-        self.factor_entropy.clear();
-        self.given.clear();
-    }
-    fn len(&self) -> usize {
-        self.g.len()
-    }
-}
 
 /// The information planner. It owns its buffers and reuses them from plan to plan.
 ///
@@ -63,14 +42,20 @@ pub struct InfoPlanner {
     layers_back: Vec<Vec<(u32, u32)>>,
     current: Layer,
     next: Layer,
-    candidates: Vec<Candidate>,
     counts: Vec<(usize, u64, u64)>,
-    /// The layer's candidates as (order key, index into `candidates`).
-    order: Vec<(u128, u32)>,
+    /// The candidates the walk took by priority, as (node, rank).
+    visited: VisitedSet,
+    /// Per group of nodes, its candidates in order.
+    groups: Vec<GroupOrder>,
+    merger: Merger,
+    /// τ_{B_A} marginals of this layer and of the one before (whose edges built this one).
     marginals: Vec<f64>,
-    child: Vec<f64>,
+    parent_marginals: Vec<f64>,
+    /// Two beliefs built to confirm a merge, and one factor's scratch for child hashes.
+    compare: Vec<f64>,
+    factor_buf: Vec<f64>,
     /// The merge map of a layer, reused from layer to layer.
-    seen: HashMap<(u64, bool), u32>,
+    seen: SeenMap,
     rank_order: Vec<u32>,
     ranks: Vec<u32>,
     scratch: Option<Scratch>,
@@ -85,12 +70,15 @@ impl InfoPlanner {
             layers_back: Vec::new(),
             current: Layer::default(),
             next: Layer::default(),
-            candidates: Vec::new(),
+            visited: VisitedSet::default(),
             counts: Vec::new(),
-            order: Vec::new(),
+            groups: Vec::new(),
+            merger: Merger::default(),
             marginals: Vec::new(),
-            child: Vec::new(),
-            seen: HashMap::new(),
+            parent_marginals: Vec::new(),
+            compare: Vec::new(),
+            factor_buf: Vec::new(),
+            seen: SeenMap::default(),
             rank_order: Vec::new(),
             ranks: Vec::new(),
             scratch: None,
@@ -198,6 +186,7 @@ impl InfoPlanner {
         let mut live = vec![false; factors];
         let mut live_list: Vec<usize> = Vec::new();
 
+        let mut warm: Option<WarmPool> = None;
         for (t, agent) in problem.trajectory.iter().enumerate() {
             if track_live {
                 let mut added = false;
@@ -229,70 +218,6 @@ impl InfoPlanner {
             self.marginals.clear();
             self.marginals
                 .extend(problem.infos.iter().map(|i| i.marginal(agent)));
-            let ctx = LayerContext {
-                layout: &layout,
-                forward: problem.forward,
-                score: problem.score,
-                infos: problem.infos,
-                marginals: &self.marginals,
-                targets: targets
-                    .as_deref()
-                    .map(|all| &all[t * factors..(t + 1) * factors]),
-                live_factors: track_live.then_some(live_list.as_slice()),
-                factor_infos: &factor_infos,
-                silent_outside,
-                skip_below_threshold: self.settled_skip && targets.is_some() && track_live,
-                agent: agent.as_flat(),
-            };
-            let n_nodes = self.current.len();
-            self.candidates
-                .resize(n_nodes * stride, Candidate::default());
-            self.counts.resize(n_nodes, (0, 0, 0));
-            let current = &self.current;
-            let expand_one = |scratch: &mut Scratch, i: usize, out: &mut [Candidate]| {
-                expand_node(
-                    &ctx,
-                    scratch,
-                    i as u32,
-                    &current.beliefs[i * width..(i + 1) * width],
-                    current.entropy[i],
-                    current
-                        .factor_entropy
-                        .get(i * factors..(i + 1) * factors)
-                        .unwrap_or(&[]),
-                    current.g[i],
-                    current.given[i],
-                    out,
-                )
-            };
-            // Small layers stay on this thread: handing them to the pool costs more than it saves.
-            let parallel = n_nodes >= 2 && n_nodes * stride >= PARALLEL_MIN_CANDIDATES;
-            if parallel {
-                self.candidates[..n_nodes * stride]
-                    .par_chunks_mut(stride)
-                    .zip(self.counts[..n_nodes].par_iter_mut())
-                    .enumerate()
-                    .for_each_init(
-                        || Scratch::new(&layout),
-                        |scratch, (i, (out, count))| *count = expand_one(scratch, i, out),
-                    );
-            } else {
-                let scratch = self.scratch.get_or_insert_with(|| Scratch::new(&layout));
-                if scratch.width() != layout.len() || scratch.factors() != factors {
-                    *scratch = Scratch::new(&layout);
-                }
-                for (i, (out, count)) in self.candidates[..n_nodes * stride]
-                    .chunks_mut(stride)
-                    .zip(self.counts[..n_nodes].iter_mut())
-                    .enumerate()
-                {
-                    *count = expand_one(scratch, i, out);
-                }
-            }
-            for &(_, edges, skipped) in &self.counts[..n_nodes] {
-                stats.edges += edges;
-                stats.pruned += skipped;
-            }
             // Ranks: null first, then informations by marginal descending, index ascending.
             // The previous layer's order is nearly right (few marginals change from one step to
             // the next), and the stable sort is close to linear on nearly sorted input; the
@@ -312,54 +237,139 @@ impl InfoPlanner {
             for (r, &j) in self.rank_order.iter().enumerate() {
                 self.ranks[j as usize + 1] = r as u32 + 1;
             }
-            let ranks = &self.ranks;
-            let counts = &self.counts;
-            let finish = |chunk: &mut [Candidate], n: usize| {
-                for c in &mut chunk[..n] {
-                    c.rank = ranks[c.key as usize];
-                    if !history {
-                        c.given = false;
-                    }
-                }
+            let ctx = LayerContext {
+                layout: &layout,
+                forward: problem.forward,
+                score: problem.score,
+                infos: problem.infos,
+                marginals: &self.marginals,
+                targets: targets
+                    .as_deref()
+                    .map(|all| &all[t * factors..(t + 1) * factors]),
+                live_factors: track_live.then_some(live_list.as_slice()),
+                factor_infos: &factor_infos,
+                silent_outside,
+                skip_below_threshold: self.settled_skip && targets.is_some() && track_live,
+                agent: agent.as_flat(),
             };
-            if parallel {
-                self.candidates[..n_nodes * stride]
-                    .par_chunks_mut(stride)
-                    .zip(counts[..n_nodes].par_iter())
-                    .for_each(|(chunk, &(n, _, _))| finish(chunk, n));
-            } else {
-                for (chunk, &(n, _, _)) in self.candidates[..n_nodes * stride]
-                    .chunks_mut(stride)
-                    .zip(counts[..n_nodes].iter())
-                {
-                    finish(chunk, n);
-                }
-            }
-            let cands = &self.candidates;
-            let keys_of = |i: usize| {
-                (0..counts[i].0).map(move |j| {
-                    let idx = i * stride + j;
-                    (order_key(cands[idx].priority, &cands[idx]), idx as u32)
-                })
-            };
-            // Into the reused buffer: a fresh vector per layer costs page faults, which on
-            // two threads cost more than the parallel collect saves.
-            self.order.clear();
-            self.order.extend((0..n_nodes).flat_map(keys_of));
-            let keep = match self.mode {
+            let (limit, exact) = match self.mode {
                 PlanMode::Exact { max_nodes } => (max_nodes, true),
                 PlanMode::Pruned { beam_width } => (beam_width, false),
             };
-            let sorted = if keep.1 {
-                full_order(&mut self.order);
-                self.order.len()
+            // In pruned mode with the optimistic estimate on, the first part of the beam goes
+            // by path score plus estimate and the rest by path score alone, so that a
+            // misleading estimate cannot empty the beam of the best paths so far.
+            let by_estimate = if exact || targets.is_none() {
+                limit
             } else {
-                partial_order(&mut self.order, keep.0.saturating_mul(4).max(64))
+                limit - limit / 2
             };
-            let estimate_on = targets.is_some();
-            let back = self.select(&layout, problem, keep, sorted, estimate_on, t, &mut stats)?;
+            let two_phase = by_estimate < limit;
+            let n_nodes = self.current.len();
+            let group_nodes = n_nodes.div_ceil(GROUPS).max(1);
+            let n_groups = n_nodes.div_ceil(group_nodes);
+            // What each group orders up front; the walk orders more of a group when it needs.
+            let head = (!exact).then(|| (2 * limit).div_ceil(n_groups).max(16));
+
+            self.counts.resize(n_nodes, (0, 0, 0));
+            self.groups.resize_with(n_groups, GroupOrder::default);
+            let origins = t.checked_sub(1).map(|s| self.layers_back[s].as_slice());
+            self.current.size_for(
+                n_nodes,
+                width,
+                if entropy_form.is_some() { factors } else { 0 },
+            );
+            let nodes = NodeBuilder {
+                layout: &layout,
+                forward: problem.forward,
+                infos: problem.infos,
+                entropy_form,
+                parents: &self.next,
+                parent_marginals: &self.parent_marginals,
+            };
+            let ranks = &self.ranks;
+            // Each group builds its nodes' beliefs from their parents, expands them, then
+            // orders its candidates by both keys: the serial walk that follows touches few.
+            let entropy_rows = if entropy_form.is_some() { factors } else { 0 };
+            let run_group = |scratch: &mut Scratch, g: usize, mut work: GroupWork<'_>| {
+                // The lists grow in locals, not through the groups' headers, which share
+                // cache lines with their neighbours' (written by other threads).
+                let mut by_priority = std::mem::take(&mut work.order.by_priority.list);
+                let mut by_total = std::mem::take(&mut work.order.by_total.list);
+                by_priority.clear();
+                by_total.clear();
+                let mut out = std::mem::take(&mut scratch.out);
+                out.resize(stride, Candidate::default());
+                for local in 0..work.len() {
+                    let i = g * group_nodes + local;
+                    let (row, count) = work.node(local);
+                    if let Some(origins) = origins {
+                        *row.entropy = nodes.build(origins[i], row.belief, row.factor_entropy);
+                    }
+                    *count = expand_node(
+                        &ctx,
+                        scratch,
+                        i as u32,
+                        row.belief,
+                        *row.entropy,
+                        row.factor_entropy,
+                        row.g,
+                        row.given,
+                        &mut out,
+                    );
+                    *row.forwarded_hash = belief_hash(&layout, scratch.forwarded());
+                    for c in &out[..count.0] {
+                        let rank = ranks[c.key as usize];
+                        by_priority.push((order_key(c.priority, c.node, rank), c.total));
+                        if two_phase {
+                            by_total.push(order_key(c.total, c.node, rank));
+                        }
+                    }
+                }
+                scratch.out = out;
+                work.order.by_priority.list = by_priority;
+                work.order.by_total.list = by_total;
+                work.order.by_priority.prepare(head);
+                work.order.by_total.prepare(head);
+            };
+            let works = GroupWork::split(
+                &mut self.counts[..n_nodes],
+                &mut self.groups,
+                &mut self.current,
+                group_nodes,
+                (width, entropy_rows),
+            );
+            // Small layers stay on this thread: handing them to the pool costs more than it saves.
+            let parallel = n_nodes >= 2
+                && n_nodes * stride >= PARALLEL_MIN_CANDIDATES
+                && rayon::current_num_threads() > 1;
+            let scratch = self.scratch.get_or_insert_with(|| Scratch::new(&layout));
+            if scratch.width() != layout.len() || scratch.factors() != factors {
+                *scratch = Scratch::new(&layout);
+            }
+            if parallel {
+                warm.get_or_insert_with(WarmPool::start);
+                share_groups(works, scratch, &layout, &run_group);
+            } else {
+                for (g, work) in works.into_iter().enumerate() {
+                    run_group(scratch, g, work);
+                }
+            }
+            let mut candidates_total = 0u64;
+            for &(n, edges, skipped) in &self.counts[..n_nodes] {
+                stats.edges += edges;
+                stats.pruned += skipped;
+                candidates_total += n as u64;
+            }
+            let walk = Walk {
+                limit,
+                exact,
+                by_estimate,
+            };
+            let back = self.select(&layout, problem, walk, candidates_total, t, &mut stats)?;
             self.layers_back.push(back);
             std::mem::swap(&mut self.current, &mut self.next);
+            std::mem::swap(&mut self.marginals, &mut self.parent_marginals);
         }
 
         // Best final node: highest path score, the first in layer order on ties.
@@ -389,25 +399,29 @@ impl InfoPlanner {
         })
     }
 
-    /// Walks the ordered candidates, materializes children, merges identical ones and keeps
-    /// at most `limit` (an error in exact mode, a cut in pruned mode).
-    #[allow(clippy::too_many_arguments)] // one call site; the arguments are the layer's facts
+    /// Walks the candidates in the documented order, merges children with identical beliefs
+    /// and keeps at most `walk.limit` (an error in exact mode, a cut in pruned mode). Children
+    /// are not built here: a child's hash comes from its parent's and the one factor its
+    /// information changes, and the next layer builds the kept children's beliefs in parallel.
     fn select(
         &mut self,
         layout: &Layout,
         problem: &PlanProblem<'_>,
-        (limit, exact): (usize, bool),
-        mut sorted: usize,
-        estimate_on: bool,
+        walk: Walk,
+        candidates_total: u64,
         t: usize,
         stats: &mut PlanStats,
     ) -> Result<Vec<(u32, u32)>> {
+        let Walk {
+            limit,
+            exact,
+            by_estimate,
+        } = walk;
         let width = layout.len();
         self.next.clear();
-        let mut back = Vec::new();
+        let mut back: Vec<(u32, u32)> = Vec::new();
         let mut seen = std::mem::take(&mut self.seen);
         seen.clear();
-        self.child.resize(width, 0.0);
         // With a history-based score, half the beam is reserved for each history bit, so
         // nodes that may give information next step without the repeat penalty survive.
         let per_bit = if exact || !problem.score.uses_history() {
@@ -416,33 +430,55 @@ impl InfoPlanner {
             limit.div_ceil(2)
         };
         let mut kept_by_bit = [0usize; 2];
-        // In pruned mode with the optimistic estimate on, the first part of the beam goes by
-        // path score plus estimate and the rest by path score alone, so that a misleading
-        // estimate cannot empty the beam of the best paths so far.
-        let by_estimate = if exact || !estimate_on {
-            limit
-        } else {
-            limit - limit / 2
-        };
         let mut switched = by_estimate == limit;
-        for idx in 0..self.order.len() {
+        let two_phase = !switched;
+        let history = problem.score.uses_history();
+        self.visited.clear();
+        self.merger.start(&self.groups, Phase::Priority);
+        let mut visited = 0u64;
+        let builder = NodeBuilder {
+            layout,
+            forward: problem.forward,
+            infos: problem.infos,
+            entropy_form: None,
+            parents: &self.current,
+            parent_marginals: &self.marginals,
+        };
+        self.compare.resize(2 * width, 0.0);
+        let (child, other) = self.compare.split_at_mut(width);
+        loop {
             if !switched && self.next.len() == by_estimate {
-                // The rest of the beam goes by path score alone: re-key what is left.
-                let cands = &self.candidates;
-                for e in &mut self.order[idx..] {
-                    let c = &cands[e.1 as usize];
-                    e.0 = order_key(c.total, c);
-                }
-                let head = (limit - by_estimate).saturating_mul(4).max(64);
-                sorted = idx + partial_order(&mut self.order[idx..], head);
+                self.merger.start(&self.groups, Phase::Total);
                 switched = true;
             }
-            if idx == sorted {
-                full_order(&mut self.order[sorted..]);
-                sorted = self.order.len();
+            // The next candidate the walk has not taken yet (by path score alone, the walk
+            // meets again those it took by priority).
+            let picked = loop {
+                match self.merger.pop(&mut self.groups) {
+                    Some(p) if switched && two_phase && self.visited.contains(&pair(&p)) => {
+                        continue;
+                    }
+                    Some(p) => break Some(p),
+                    None => break None,
+                }
+            };
+            let Some(picked) = picked else { break };
+            if !switched {
+                self.visited.insert(pair(&picked));
             }
-            let c = self.candidates[self.order[idx].1 as usize];
+            let key = match picked.rank {
+                0 => NULL_KEY,
+                r => self.rank_order[r as usize - 1] + 1,
+            };
+            let c = Candidate {
+                total: picked.total,
+                priority: picked.total,
+                node: picked.node,
+                key,
+                given: history && key != NULL_KEY,
+            };
             if kept_by_bit[c.given as usize] == per_bit && self.next.len() < limit {
+                visited += 1;
                 stats.pruned += 1;
                 continue;
             }
@@ -450,30 +486,21 @@ impl InfoPlanner {
                 if exact {
                     return Err(CoreError::NodeLimit { limit, t });
                 }
-                stats.pruned += (self.order.len() - idx) as u64;
+                stats.pruned += candidates_total - visited;
                 break;
             }
-            let parent = c.node as usize;
-            forward_into(
-                layout,
-                problem.forward,
-                &self.current.beliefs[parent * width..(parent + 1) * width],
-                &mut self.child,
-            );
-            if c.key != NULL_KEY {
-                let j = c.key as usize - 1;
-                let r = layout.range(problem.infos.get(j).factor);
-                jeffrey_update(&mut self.child[r], problem.infos.mask(j), self.marginals[j]);
-            }
-            let hash = hash_belief(&self.child);
-            let child = &self.child[..];
+            visited += 1;
+            let hash = builder.child_hash(c.node, c.key, &mut self.factor_buf);
             let duplicate = match seen.get(&(hash, c.given)) {
                 Some(&n) => {
-                    let n = n as usize;
-                    self.next.beliefs[n * width..(n + 1) * width] == *child
+                    builder.build_belief((c.node, c.key), child);
+                    builder.build_belief(back[n as usize], other);
+                    child == other
                         || (0..self.next.len()).any(|m| {
-                            self.next.given[m] == c.given
-                                && self.next.beliefs[m * width..(m + 1) * width] == *child
+                            self.next.given[m] == c.given && {
+                                builder.build_belief(back[m], other);
+                                child == other
+                            }
                         })
                 }
                 None => false,
@@ -484,29 +511,7 @@ impl InfoPlanner {
             }
             seen.entry((hash, c.given))
                 .or_insert(self.next.len() as u32);
-            self.next.beliefs.extend_from_slice(child);
             self.next.g.push(c.total);
-            if let Some(es) = problem.score.entropy_form() {
-                let parent_row = parent * layout.num_factors()..(parent + 1) * layout.num_factors();
-                let start = self.next.factor_entropy.len();
-                if problem.forward.is_identity() {
-                    self.next
-                        .factor_entropy
-                        .extend_from_slice(&self.current.factor_entropy[parent_row]);
-                    if c.key != NULL_KEY {
-                        let k = problem.infos.get(c.key as usize - 1).factor;
-                        self.next.factor_entropy[start + k] = es.weights().factor_weight(k)
-                            * weighted_entropy_of(&child[layout.range(k)], es.weights().factor(k));
-                    }
-                } else {
-                    push_factor_entropies(es, layout, child, &mut self.next.factor_entropy);
-                }
-                let total = self.next.factor_entropy[start..].iter().sum();
-                self.next.entropy.push(total);
-            } else {
-                // Generic scores need no entropy in the nodes.
-                self.next.entropy.push(0.0);
-            }
             self.next.given.push(c.given);
             back.push((c.node, c.key));
             kept_by_bit[c.given as usize] += 1;
@@ -517,54 +522,103 @@ impl InfoPlanner {
     }
 }
 
-/// Ascending for `f64::total_cmp` descending.
-#[inline]
-fn descending_bits(x: f64) -> u64 {
-    let bits = x.to_bits();
-    let ascending = if bits >> 63 == 1 {
-        !bits
-    } else {
-        bits | (1 << 63)
+/// A candidate's node and rank, which identify it within its layer.
+fn pair(p: &Picked) -> u64 {
+    ((p.node as u64) << 32) | p.rank as u64
+}
+
+type VisitedSet = HashSet<u64, BuildHasherDefault<Folding>>;
+
+/// Keeps the pool's other threads awake while one plan runs: each spins, running whatever
+/// work the pool has (the plan's groups among it). A worker that has gone to sleep takes tens
+/// of microseconds to wake on a virtual machine, a good part of a layer. The spinners are
+/// detached, so the plan never waits for one; they stop when this is dropped.
+struct WarmPool {
+    stop: Arc<AtomicBool>,
+}
+
+impl WarmPool {
+    fn start() -> Self {
+        let stop = Arc::new(AtomicBool::new(false));
+        for _ in 1..rayon::current_num_threads() {
+            let stop = Arc::clone(&stop);
+            rayon::spawn(move || {
+                while !stop.load(Ordering::Acquire) {
+                    if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                        std::hint::spin_loop();
+                    }
+                }
+            });
+        }
+        Self { stop }
+    }
+}
+
+impl Drop for WarmPool {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Release);
+    }
+}
+
+/// Runs every group of a layer on this thread and on the pool's others: each takes the next
+/// group from a shared queue, and this thread spins (never sleeps) until the last group is
+/// done. A helper that starts late (its pool busy) finds the queue empty and returns; a
+/// sleeping wait for a latch would cost a wake-up per layer, tens of microseconds on a
+/// virtual machine.
+fn share_groups<W: Send>(
+    works: Vec<W>,
+    scratch: &mut Scratch,
+    layout: &Layout,
+    run: &(dyn Fn(&mut Scratch, usize, W) + Sync),
+) {
+    let total = works.len();
+    let queue = Mutex::new(works.into_iter().enumerate().rev().collect::<Vec<_>>());
+    let finished = AtomicUsize::new(0);
+    let drain = |scratch: &mut Scratch| {
+        loop {
+            let next = queue.lock().unwrap_or_else(|e| e.into_inner()).pop();
+            let Some((g, work)) = next else { break };
+            // Counted even if `run` panics, so that the spin below ends and the scope
+            // passes the panic on.
+            let _done = Finished(&finished);
+            run(scratch, g, work);
+        }
     };
-    !ascending
+    rayon::scope(|s| {
+        for _ in 1..rayon::current_num_threads() {
+            s.spawn(|_| drain(&mut Scratch::new(layout)));
+        }
+        drain(scratch);
+        while finished.load(Ordering::Acquire) < total {
+            std::hint::spin_loop();
+        }
+    });
 }
 
-/// The documented total order as one integer (ascending = better first): score descending,
-/// then parent node, then rank (null first, then marginal descending, then information
-/// index), so ordering is integer comparison.
-#[inline]
-fn order_key(score: f64, c: &Candidate) -> u128 {
-    ((descending_bits(score) as u128) << 64) | ((c.node as u128) << 32) | c.rank as u128
-}
+struct Finished<'a>(&'a AtomicUsize);
 
-/// Puts the best `head` entries first, in order, and returns how many leading entries are in
-/// order; the rest are all worse than those. What `select` keeps is the same as after a
-/// full sort.
-fn partial_order(order: &mut [(u128, u32)], head: usize) -> usize {
-    if order.len() > head.saturating_mul(2) {
-        order.select_nth_unstable_by_key(head, |e| e.0);
-        order[..head].sort_unstable_by_key(|e| e.0);
-        head
-    } else {
-        full_order(order);
-        order.len()
+impl Drop for Finished<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_add(1, Ordering::Release);
     }
 }
 
-/// Sorts all entries; in parallel only when there are many.
-fn full_order(order: &mut [(u128, u32)]) {
-    if order.len() > PARALLEL_SORT_MIN {
-        order.par_sort_unstable_by_key(|e| e.0);
-    } else {
-        order.sort_unstable_by_key(|e| e.0);
-    }
+/// How one layer's walk keeps nodes.
+#[derive(Clone, Copy)]
+struct Walk {
+    limit: usize,
+    exact: bool,
+    /// How many nodes go by the priority key before the rest go by path score alone.
+    by_estimate: usize,
 }
+
+/// A layer's nodes are split into at most this many groups, each built, expanded and
+/// ordered as one task; the grouping depends on the layer's size only, never on the thread
+/// count.
+const GROUPS: usize = 64;
 
 /// Below this many candidates in a layer, expansion stays on the calling thread.
 const PARALLEL_MIN_CANDIDATES: usize = 4096;
-
-/// Below this many candidates a sequential sort beats rayon's.
-const PARALLEL_SORT_MIN: usize = 50_000;
 
 /// Appends the weighted entropy of every factor of a flat belief.
 fn push_factor_entropies(es: &EntropyScore, layout: &Layout, flat: &[f64], out: &mut Vec<f64>) {
@@ -576,13 +630,28 @@ fn push_factor_entropies(es: &EntropyScore, layout: &Layout, flat: &[f64], out: 
     }
 }
 
-fn hash_belief(b: &[f64]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for x in b {
-        h ^= x.to_bits();
-        h = h.wrapping_mul(0x0000_0100_0000_01b3).rotate_left(29);
+/// The merge map: a child's belief hash and history bit to its node.
+type SeenMap = HashMap<(u64, bool), u32, BuildHasherDefault<Folding>>;
+
+/// A multiply-fold hasher for keys that are integers already (as rustc's FxHasher).
+#[derive(Default)]
+struct Folding(u64);
+
+impl Hasher for Folding {
+    fn finish(&self) -> u64 {
+        self.0
     }
-    h
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u8(b);
+        }
+    }
+    fn write_u8(&mut self, x: u8) {
+        self.write_u64(x as u64);
+    }
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x517c_c1b7_2722_0a95);
+    }
 }
 
 fn check_problem(problem: &PlanProblem<'_>, mode: PlanMode) -> Result<()> {

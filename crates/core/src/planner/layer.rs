@@ -1,0 +1,245 @@
+//! One layer of the DAG: its nodes stored flat, how a node's belief is built from its parent
+//! and the information on the edge, and the hash that lets identical beliefs merge without
+//! building them.
+
+use super::expand::{NULL_KEY, forward_into};
+use super::order::GroupOrder;
+use crate::belief::Layout;
+use crate::entropy::weighted_entropy_of;
+use crate::human::{ForwardModel, jeffrey_update};
+use crate::info::InfoSpace;
+use crate::score::EntropyScore;
+
+/// The nodes of one layer, flat: beliefs back to back, and per node its path score,
+/// weighted entropy, history bit and the hash of its belief after T_H.
+#[derive(Default)]
+pub(crate) struct Layer {
+    pub beliefs: Vec<f64>,
+    pub g: Vec<f64>,
+    pub entropy: Vec<f64>,
+    /// Per node, per factor weighted entropy (entropy-form scores only).
+    pub factor_entropy: Vec<f64>,
+    pub given: Vec<bool>,
+    pub forwarded_hash: Vec<u64>,
+}
+
+impl Layer {
+    pub fn clear(&mut self) {
+        self.beliefs.clear();
+        self.g.clear();
+        self.entropy.clear();
+        self.factor_entropy.clear();
+        self.given.clear();
+        self.forwarded_hash.clear();
+    }
+
+    pub fn len(&self) -> usize {
+        self.g.len()
+    }
+
+    /// Sizes the per-node rows that the layer's expansion fills in.
+    pub fn size_for(&mut self, nodes: usize, width: usize, entropy_rows: usize) {
+        self.beliefs.resize(nodes * width, 0.0);
+        self.entropy.resize(nodes, 0.0);
+        self.factor_entropy.resize(nodes * entropy_rows, 0.0);
+        self.forwarded_hash.resize(nodes, 0);
+    }
+}
+
+/// Builds a node of the next layer from its parent in this one.
+pub(crate) struct NodeBuilder<'a> {
+    pub layout: &'a Layout,
+    pub forward: &'a dyn ForwardModel,
+    pub infos: &'a InfoSpace,
+    /// Set when the node's factor entropies are wanted.
+    pub entropy_form: Option<&'a EntropyScore>,
+    pub parents: &'a Layer,
+    /// τ_{B_A} marginals of the parents' layer.
+    pub parent_marginals: &'a [f64],
+}
+
+impl NodeBuilder<'_> {
+    /// The child's belief: T_H on the parent's, then Jeffrey's rule for the information.
+    /// Returns the factor the information changed, if any.
+    pub fn build_belief(&self, (parent, key): (u32, u32), out: &mut [f64]) -> Option<usize> {
+        let width = self.layout.len();
+        let p = parent as usize;
+        forward_into(
+            self.layout,
+            self.forward,
+            &self.parents.beliefs[p * width..(p + 1) * width],
+            out,
+        );
+        (key != NULL_KEY).then(|| {
+            let j = key as usize - 1;
+            let k = self.infos.get(j).factor;
+            jeffrey_update(
+                &mut out[self.layout.range(k)],
+                self.infos.mask(j),
+                self.parent_marginals[j],
+            );
+            k
+        })
+    }
+
+    /// The child's belief, factor entropies and weighted entropy.
+    pub fn build(&self, origin: (u32, u32), belief: &mut [f64], entropies: &mut [f64]) -> f64 {
+        let changed = self.build_belief(origin, belief);
+        let Some(es) = self.entropy_form else {
+            return 0.0;
+        };
+        let factors = self.layout.num_factors();
+        if self.forward.is_identity() {
+            let p = origin.0 as usize;
+            entropies.copy_from_slice(&self.parents.factor_entropy[p * factors..(p + 1) * factors]);
+            if let Some(k) = changed {
+                entropies[k] = factor_entropy(es, self.layout, belief, k);
+            }
+        } else {
+            for (k, e) in entropies.iter_mut().enumerate() {
+                *e = factor_entropy(es, self.layout, belief, k);
+            }
+        }
+        entropies.iter().sum()
+    }
+
+    /// The hash of the child's belief, from the parent's forwarded hash and the changed
+    /// factor alone; `buf` is scratch.
+    pub fn child_hash(&self, parent: u32, key: u32, buf: &mut Vec<f64>) -> u64 {
+        let p = parent as usize;
+        let forwarded = self.parents.forwarded_hash[p];
+        if key == NULL_KEY {
+            return forwarded;
+        }
+        let j = key as usize - 1;
+        let k = self.infos.get(j).factor;
+        let r = self.layout.range(k);
+        let width = self.layout.len();
+        buf.clear();
+        buf.extend_from_slice(&self.parents.beliefs[p * width + r.start..p * width + r.end]);
+        if !self.forward.is_identity() {
+            self.forward.forward_factor(k, buf);
+        }
+        let before = factor_hash(k, buf);
+        jeffrey_update(buf, self.infos.mask(j), self.parent_marginals[j]);
+        forwarded
+            .wrapping_sub(before)
+            .wrapping_add(factor_hash(k, buf))
+    }
+}
+
+/// The weighted entropy of factor `k` of a flat belief, with its factor weight.
+pub(crate) fn factor_entropy(es: &EntropyScore, layout: &Layout, flat: &[f64], k: usize) -> f64 {
+    es.weights().factor_weight(k)
+        * weighted_entropy_of(&flat[layout.range(k)], es.weights().factor(k))
+}
+
+/// A belief's hash: the wrapping sum of its factors' hashes, so that changing one factor
+/// changes the hash by that factor's terms alone.
+pub(crate) fn belief_hash(layout: &Layout, flat: &[f64]) -> u64 {
+    (0..layout.num_factors()).fold(0u64, |h, k| {
+        h.wrapping_add(factor_hash(k, &flat[layout.range(k)]))
+    })
+}
+
+/// One factor's hash, from its index and the bits of its values, well mixed.
+fn factor_hash(k: usize, values: &[f64]) -> u64 {
+    let mut h = (k as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    for x in values {
+        h = (h ^ x.to_bits())
+            .wrapping_mul(0x0000_0100_0000_01b3)
+            .rotate_left(29);
+    }
+    h ^= h >> 33;
+    h = h.wrapping_mul(0xff51_afd7_ed55_8ccd);
+    h ^ (h >> 33)
+}
+
+/// One node's rows in its layer, for the group that expands it.
+pub(crate) struct Row<'r> {
+    pub belief: &'r mut [f64],
+    pub factor_entropy: &'r mut [f64],
+    pub entropy: &'r mut f64,
+    pub forwarded_hash: &'r mut u64,
+    pub g: f64,
+    pub given: bool,
+}
+
+/// A group's share of a layer: its nodes' rows, their candidate counts, and its order lists.
+pub(crate) struct GroupWork<'a> {
+    pub counts: &'a mut [(usize, u64, u64)],
+    pub order: &'a mut GroupOrder,
+    beliefs: &'a mut [f64],
+    factor_entropy: &'a mut [f64],
+    entropy: &'a mut [f64],
+    forwarded_hash: &'a mut [u64],
+    g: &'a [f64],
+    given: &'a [bool],
+    width: usize,
+    entropy_rows: usize,
+}
+
+impl<'a> GroupWork<'a> {
+    /// Splits a layer into groups of `group_nodes` nodes (the last may be shorter).
+    pub fn split(
+        counts: &'a mut [(usize, u64, u64)],
+        orders: &'a mut [GroupOrder],
+        layer: &'a mut Layer,
+        group_nodes: usize,
+        (width, entropy_rows): (usize, usize),
+    ) -> Vec<GroupWork<'a>> {
+        let Layer {
+            beliefs,
+            g,
+            entropy,
+            factor_entropy,
+            given,
+            forwarded_hash,
+        } = layer;
+        let fe_chunk = (group_nodes * entropy_rows).max(1);
+        let mut fe_chunks = factor_entropy.chunks_mut(fe_chunk);
+        counts
+            .chunks_mut(group_nodes)
+            .zip(orders.iter_mut())
+            .zip(beliefs.chunks_mut(group_nodes * width))
+            .zip(entropy.chunks_mut(group_nodes))
+            .zip(forwarded_hash.chunks_mut(group_nodes))
+            .zip(g.chunks(group_nodes).zip(given.chunks(group_nodes)))
+            .map(
+                |(((((counts, order), beliefs), entropy), forwarded_hash), (g, given))| GroupWork {
+                    counts,
+                    order,
+                    beliefs,
+                    factor_entropy: fe_chunks.next().unwrap_or_default(),
+                    entropy,
+                    forwarded_hash,
+                    g,
+                    given,
+                    width,
+                    entropy_rows,
+                },
+            )
+            .collect()
+    }
+
+    /// Node `local` of the group: its rows and its candidate count.
+    pub fn node(&mut self, local: usize) -> (Row<'_>, &mut (usize, u64, u64)) {
+        let (w, f) = (self.width, self.entropy_rows);
+        (
+            Row {
+                belief: &mut self.beliefs[local * w..(local + 1) * w],
+                factor_entropy: &mut self.factor_entropy[local * f..(local + 1) * f],
+                entropy: &mut self.entropy[local],
+                forwarded_hash: &mut self.forwarded_hash[local],
+                g: self.g[local],
+                given: self.given[local],
+            },
+            &mut self.counts[local],
+        )
+    }
+
+    /// The number of nodes in the group.
+    pub fn len(&self) -> usize {
+        self.counts.len()
+    }
+}

@@ -1,0 +1,255 @@
+//! The documented total order over a layer's candidates, computed in parallel: each group of
+//! nodes orders its own candidates (in pruned mode only its best few up front), and a k-way
+//! merge walks the groups' lists in the global order, ordering more of a group only when the
+//! walk reaches the end of what is ordered. The merge yields exactly what a global sort
+//! would, so the result depends neither on how nodes are grouped nor on the thread count.
+//!
+//! Entries are compact (the walk needs a candidate's node, information and path score, all
+//! in or beside its key), so that little memory moves between the threads that write the
+//! lists and the one that walks them.
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+/// Ascending for `f64::total_cmp` descending.
+#[inline]
+fn descending_bits(x: f64) -> u64 {
+    let bits = x.to_bits();
+    let ascending = if bits >> 63 == 1 {
+        !bits
+    } else {
+        bits | (1 << 63)
+    };
+    !ascending
+}
+
+/// The inverse of [`descending_bits`].
+#[inline]
+fn from_descending_bits(d: u64) -> f64 {
+    let ascending = !d;
+    let bits = if ascending >> 63 == 1 {
+        ascending & !(1 << 63)
+    } else {
+        !ascending
+    };
+    f64::from_bits(bits)
+}
+
+/// The documented total order as one integer (ascending = better first): score descending,
+/// then parent node, then rank (null first, then marginal descending, then information
+/// index), so ordering is integer comparison. Keys are unique within a layer.
+#[inline]
+pub(crate) fn order_key(score: f64, node: u32, rank: u32) -> u128 {
+    ((descending_bits(score) as u128) << 64) | ((node as u128) << 32) | rank as u128
+}
+
+/// The parts of an order key: score, node, rank.
+#[inline]
+pub(crate) fn key_parts(key: u128) -> (f64, u32, u32) {
+    (
+        from_descending_bits((key >> 64) as u64),
+        (key >> 32) as u32,
+        key as u32,
+    )
+}
+
+/// An entry of an ordered list.
+pub(crate) trait Entry: Copy {
+    fn key(&self) -> u128;
+    /// The candidate's path score.
+    fn total(&self) -> f64;
+}
+
+/// By priority: the key holds path score plus estimate, so the path score rides along.
+impl Entry for (u128, f64) {
+    #[inline]
+    fn key(&self) -> u128 {
+        self.0
+    }
+    #[inline]
+    fn total(&self) -> f64 {
+        self.1
+    }
+}
+
+/// By path score: the key holds it.
+impl Entry for u128 {
+    #[inline]
+    fn key(&self) -> u128 {
+        *self
+    }
+    #[inline]
+    fn total(&self) -> f64 {
+        key_parts(*self).0
+    }
+}
+
+/// One group's candidates under one key: a prefix in order, every entry of which is better
+/// than any entry after it; the rest is ordered lazily, when a walk reaches it.
+pub(crate) struct GroupList<E> {
+    pub list: Vec<E>,
+    sorted: usize,
+}
+
+impl<E> Default for GroupList<E> {
+    fn default() -> Self {
+        Self {
+            list: Vec::new(),
+            sorted: 0,
+        }
+    }
+}
+
+impl<E: Entry> GroupList<E> {
+    /// Orders the best `head` entries (all of them when `head` is `None` or the list is short).
+    pub(crate) fn prepare(&mut self, head: Option<usize>) {
+        self.sorted = 0;
+        self.extend(head);
+    }
+
+    /// Orders the next `more` entries after the ordered prefix.
+    fn extend(&mut self, more: Option<usize>) {
+        let rest = &mut self.list[self.sorted..];
+        match more {
+            Some(h) if rest.len() > h.saturating_mul(2) => {
+                rest.select_nth_unstable_by_key(h, Entry::key);
+                rest[..h].sort_unstable_by_key(Entry::key);
+                self.sorted += h;
+            }
+            _ => {
+                rest.sort_unstable_by_key(Entry::key);
+                self.sorted = self.list.len();
+            }
+        }
+    }
+}
+
+/// Which key a walk goes by.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Phase {
+    /// Path score plus the optimistic estimate.
+    Priority,
+    /// Path score alone.
+    Total,
+}
+
+/// One group of a layer's nodes: its candidates ordered by both keys.
+#[derive(Default)]
+pub(crate) struct GroupOrder {
+    pub by_priority: GroupList<(u128, f64)>,
+    pub by_total: GroupList<u128>,
+}
+
+/// What the walk takes next: the candidate's order key (its node and rank) and path score.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Picked {
+    pub node: u32,
+    pub rank: u32,
+    pub total: f64,
+}
+
+/// A k-way merge over the groups' lists, in the global order.
+#[derive(Default)]
+pub(crate) struct Merger {
+    heap: BinaryHeap<Reverse<(u128, u32)>>,
+    positions: Vec<usize>,
+    phase: Option<Phase>,
+}
+
+impl Merger {
+    /// Starts a merge over `groups` by `phase`.
+    pub(crate) fn start(&mut self, groups: &[GroupOrder], phase: Phase) {
+        self.heap.clear();
+        self.positions.clear();
+        self.phase = Some(phase);
+        for (g, group) in groups.iter().enumerate() {
+            self.positions.push(0);
+            let first = match phase {
+                Phase::Priority => group.by_priority.list.first().map(Entry::key),
+                Phase::Total => group.by_total.list.first().map(Entry::key),
+            };
+            if let Some(key) = first {
+                self.heap.push(Reverse((key, g as u32)));
+            }
+        }
+    }
+
+    /// The next candidate in the global order, or `None` when all have been yielded.
+    pub(crate) fn pop(&mut self, groups: &mut [GroupOrder]) -> Option<Picked> {
+        let phase = self.phase?;
+        let Reverse((key, g)) = self.heap.pop()?;
+        let group = &mut groups[g as usize];
+        let at = self.positions[g as usize];
+        self.positions[g as usize] = at + 1;
+        let (total, next) = match phase {
+            Phase::Priority => advance(&mut group.by_priority, at),
+            Phase::Total => advance(&mut group.by_total, at),
+        };
+        if let Some(next) = next {
+            self.heap.push(Reverse((next, g)));
+        }
+        let (_, node, rank) = key_parts(key);
+        Some(Picked { node, rank, total })
+    }
+}
+
+/// The path score of entry `at` and the key of the one after it, ordering more of the list
+/// when the walk reaches the end of its ordered prefix.
+fn advance<E: Entry>(group: &mut GroupList<E>, at: usize) -> (f64, Option<u128>) {
+    let total = group.list[at].total();
+    if at + 1 == group.list.len() {
+        return (total, None);
+    }
+    if at + 1 == group.sorted {
+        // Order as many again as this group has yielded so far.
+        group.extend(Some(group.sorted.max(16)));
+    }
+    (total, Some(group.list[at + 1].key()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_round_trip_their_parts() {
+        for score in [0.0, -0.0, 1.5, -1.5, 1e300, -1e-300, f64::MIN / 4.0] {
+            let key = order_key(score, 7, 11);
+            let (s, n, r) = key_parts(key);
+            assert_eq!(s.to_bits(), score.to_bits());
+            assert_eq!((n, r), (7, 11));
+        }
+        assert!(order_key(2.0, 9, 9) < order_key(1.0, 0, 0));
+        assert!(order_key(1.0, 0, 5) < order_key(1.0, 1, 0));
+    }
+
+    #[test]
+    fn the_merge_yields_the_global_order() {
+        let mut groups: Vec<GroupOrder> = (0..5).map(|_| GroupOrder::default()).collect();
+        let mut all = Vec::new();
+        for (g, group) in groups.iter_mut().enumerate() {
+            // Group 0 holds most of the best entries, so its list must be extended.
+            let n = if g == 0 { 200 } else { 40 };
+            for i in 0..n {
+                let score =
+                    ((i * 7919 + g * 104_729) % 1000) as f64 - if g == 0 { 0.0 } else { 500.0 };
+                let key = order_key(score, (g * 1000 + i) as u32, 0);
+                group.by_priority.list.push((key, score));
+                group.by_total.list.push(key);
+                all.push(key);
+            }
+            group.by_priority.prepare(Some(16));
+            group.by_total.prepare(None);
+        }
+        all.sort_unstable();
+        let mut merger = Merger::default();
+        for phase in [Phase::Priority, Phase::Total] {
+            merger.start(&groups, phase);
+            let mut walked = Vec::new();
+            while let Some(p) = merger.pop(&mut groups) {
+                walked.push(order_key(p.total, p.node, p.rank));
+            }
+            assert_eq!(walked, all);
+        }
+    }
+}
