@@ -114,6 +114,14 @@ pub struct RawPlanner {
     /// acting plan).
     #[serde(default = "default_horizon")]
     pub horizon: usize,
+    /// Pruned mode: leave out informations the human would score below the threshold
+    /// (default true).
+    #[serde(default = "default_skip_penalized")]
+    pub skip_penalized: bool,
+}
+
+fn default_skip_penalized() -> bool {
+    true
 }
 
 fn default_horizon() -> usize {
@@ -137,6 +145,7 @@ impl Default for RawPlanner {
             beam_width: default_beam(),
             max_nodes: default_max_nodes(),
             horizon: default_horizon(),
+            skip_penalized: default_skip_penalized(),
         }
     }
 }
@@ -247,6 +256,8 @@ pub struct Experiment {
     pub mode: PlanMode,
     /// Information planning horizon in timesteps (0: unlimited).
     pub info_horizon: usize,
+    /// Pruned mode: leave out informations scored below the threshold.
+    pub skip_penalized: bool,
     /// Logging.
     pub log: LogConfig,
     /// The rows.
@@ -463,6 +474,7 @@ impl Experiment {
             step_cap: raw.step_cap,
             mode,
             info_horizon: raw.planner.horizon,
+            skip_penalized: raw.planner.skip_penalized,
             log: raw.log.clone(),
             rows,
         })

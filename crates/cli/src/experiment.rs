@@ -83,6 +83,7 @@ pub(crate) fn run_in<D: Domain>(
         step_cap: exp.step_cap,
         mode: exp.mode,
         info_horizon: exp.info_horizon,
+        skip_penalized: exp.skip_penalized,
     };
     let summary = run_episode(
         domain,

@@ -424,6 +424,7 @@ fn run_trial_in<D: Domain>(
         step_cap: exp.step_cap,
         mode: exp.mode,
         info_horizon: exp.info_horizon,
+        skip_penalized: exp.skip_penalized,
     };
     let first_change = lc.changes.first().map_or(lc.episodes, |c| c.episode);
     let by_type_from = (lc.decay_episodes.ceil() as usize).min(first_change.saturating_sub(1));

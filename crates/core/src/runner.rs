@@ -85,6 +85,9 @@ pub struct EpisodeConfig {
     /// plan). When a window is used up the next one is planned from the human's belief then
     /// (a `horizon` plan); the acting plan is unaffected.
     pub info_horizon: usize,
+    /// Pruned mode: informations the human would score below the threshold are not planned
+    /// (see [`InfoPlanner::with_penalized_skip`]).
+    pub skip_penalized: bool,
 }
 
 impl EpisodeConfig {
@@ -98,6 +101,7 @@ impl Default for EpisodeConfig {
             step_cap: 10_000,
             mode: PlanMode::default(),
             info_horizon: Self::DEFAULT_INFO_HORIZON,
+            skip_penalized: true,
         }
     }
 }
@@ -123,7 +127,7 @@ pub fn run_episode<D: Domain>(
         human_belief: human.start,
     });
     let mut plans = Plans {
-        planner: InfoPlanner::new(config.mode),
+        planner: InfoPlanner::new(config.mode).with_penalized_skip(config.skip_penalized),
         config,
         human,
         infos: &infos,

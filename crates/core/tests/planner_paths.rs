@@ -268,8 +268,8 @@ fn pruned_reaches_99_percent_of_exact() {
 
 /// On adversarial trajectories (beliefs that jump at random, which no Bayes filter makes,
 /// from random human beliefs) the beam's estimate can mislead; the beam alone (without the
-/// settled-factor heuristic, which such instances defeat by design) must still reach 99% of
-/// exact on average and 90% on every instance.
+/// settled-factor and penalized-information heuristics, which give up plans such instances
+/// reward by design) must still reach 99% of exact on average and 90% on every instance.
 #[test]
 fn pruned_is_robust_on_adversarial_trajectories() {
     let mut sum = 0.0;
@@ -281,6 +281,7 @@ fn pruned_is_robust_on_adversarial_trajectories() {
             .unwrap();
         let pruned = InfoPlanner::new(PlanMode::default())
             .with_settled_skip(false)
+            .with_penalized_skip(false)
             .plan(&problem(&i, &i.score))
             .unwrap();
         let ratio = 1.0 - (exact.score - pruned.score) / exact.score.abs().max(10.0);
@@ -340,4 +341,59 @@ fn mismatched_trajectory_is_rejected() {
         err.to_string().contains("agent_belief_trajectory[0]"),
         "{err}"
     );
+}
+
+/// The plan the penalized-information heuristic gives up, on one cell with the Table 1
+/// weights {T1: 100, T2: 10, T3: 1, T4: 1, empty: 0} and f = square: telling the human the
+/// truth NotAt(T3) and NotAt(T4) raises the weighted entropy (mass moves to T1), each scores
+/// −10, and the final At(T1) then scores 40.28² instead of 36.05². Exact search finds such
+/// plans (here an even better one of the same kind); the default pruned planner sends At(T1)
+/// alone, and with the heuristic off the beam finds them too.
+#[test]
+fn penalized_informations_are_not_planned_in_pruned_mode() {
+    let layout = Layout::uniform(1, 5).unwrap();
+    let start = FactoredBelief::uniform(layout.clone());
+    let weights = Weights::repeated(&[100.0, 10.0, 1.0, 1.0, 0.0], 1).unwrap();
+    let params = ScoreParams {
+        f: GainFn::Square,
+        ..ScoreParams::default()
+    };
+    let score = EntropyScore::new(weights, params).unwrap();
+    let forward = SymmetricNoise::new(0.0).unwrap();
+    let infos = InfoSpace::is_and_is_not(&layout, |_| (0..5).collect(), |is, _, v| {
+        format!("{}({v})", if is { "At" } else { "NotAt" })
+    })
+    .unwrap();
+    let agent = |p: [f64; 5]| FactoredBelief::from_factors(&[p.to_vec()], "agent").unwrap();
+    let trajectory = [
+        agent([0.25, 0.25, 0.0, 0.25, 0.25]),
+        agent([1.0 / 3.0, 1.0 / 3.0, 0.0, 0.0, 1.0 / 3.0]),
+        agent([1.0, 0.0, 0.0, 0.0, 0.0]),
+    ];
+    let problem = PlanProblem {
+        forward: &forward,
+        score: &score,
+        start: &start,
+        trajectory: &trajectory,
+        infos: &infos,
+        previous_given: false,
+    };
+    let exact = InfoPlanner::new(EXACT).plan(&problem).unwrap();
+    let pruned = InfoPlanner::new(PlanMode::default()).plan(&problem).unwrap();
+    let text = |plan: &InfoPlan| -> Vec<String> {
+        plan.infos
+            .iter()
+            .map(|i| i.map_or("null".to_string(), |j| infos.get(j).text.clone()))
+            .collect()
+    };
+    assert_eq!(text(&pruned), ["null", "null", "At(0)"]);
+    assert_eq!(exact.infos.iter().flatten().count(), 3, "{:?}", text(&exact));
+    let uniform_entropy = 0.2 * 5f64.ln() * 112.0;
+    assert!((pruned.score - (2e-3 + uniform_entropy.powi(2))).abs() < 1e-9);
+    assert!(exact.score > pruned.score + 100.0);
+    let unpruned = InfoPlanner::new(PlanMode::default())
+        .with_penalized_skip(false)
+        .plan(&problem)
+        .unwrap();
+    assert!(unpruned.score > pruned.score + 100.0);
 }

@@ -55,6 +55,9 @@ pub(crate) struct LayerContext<'a> {
     /// already allows every value the agent's does (nothing the human believes needs
     /// correcting). Such edges are not scored (counted as pruned).
     pub skip_below_threshold: bool,
+    /// Pruned mode, entropy form: informations that score below the threshold are not
+    /// candidates (counted as pruned).
+    pub skip_penalized: bool,
     /// τ_{B_A}[t], flat.
     pub agent: &'a [f64],
 }
@@ -338,6 +341,11 @@ fn expand_entropy(
                         .sum::<f64>()
             };
             let child_entropy = forwarded_entropy - s.factor_entropy[k] + factor_entropy;
+            if ctx.skip_penalized && !(entropy_before - child_entropy >= threshold) {
+                edges += 1;
+                skipped += 1;
+                continue;
+            }
             let h = match ctx.targets {
                 Some(t) => {
                     h_forwarded - potential(es, s.factor_entropy[k] - t[k])
@@ -355,7 +363,9 @@ fn expand_entropy(
             );
         }
     }
-    if let Some(j) = silent {
+    if let Some(j) = silent.filter(|_| {
+        !ctx.skip_penalized || entropy_before - forwarded_entropy >= threshold
+    }) {
         edges += 1;
         push(
             out,

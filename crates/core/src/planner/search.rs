@@ -60,6 +60,7 @@ pub struct InfoPlanner {
     ranks: Vec<u32>,
     scratch: Option<Scratch>,
     settled_skip: bool,
+    penalized_skip: bool,
 }
 
 impl InfoPlanner {
@@ -83,6 +84,7 @@ impl InfoPlanner {
             ranks: Vec::new(),
             scratch: None,
             settled_skip: true,
+            penalized_skip: true,
         }
     }
 
@@ -93,6 +95,19 @@ impl InfoPlanner {
     /// remove it at a profit, which a planner for a human teammate should not pursue anyway.
     pub fn with_settled_skip(mut self, on: bool) -> Self {
         self.settled_skip = on;
+        self
+    }
+
+    /// Turns the penalized-information heuristic of pruned mode on (the default) or off: with
+    /// the weighted-entropy score, an information whose gain is below the threshold is not a
+    /// candidate. Such an information scores the penalty now and can pay only by making a
+    /// later one larger: with weights that differ, telling the truth about a low-weight value
+    /// can raise the weighted entropy, and a superlinear f then rewards first raising the
+    /// human's uncertainty and then removing it. A planner for a human teammate should not
+    /// send what the human penalizes; this is what gives the paper's pattern of information
+    /// rates (docs/RESULTS.md).
+    pub fn with_penalized_skip(mut self, on: bool) -> Self {
+        self.penalized_skip = on;
         self
     }
 
@@ -250,6 +265,7 @@ impl InfoPlanner {
                 factor_infos: &factor_infos,
                 silent_outside,
                 skip_below_threshold: self.settled_skip && targets.is_some() && track_live,
+                skip_penalized: self.penalized_skip && targets.is_some(),
                 agent: agent.as_flat(),
             };
             let (limit, exact) = match self.mode {
