@@ -360,9 +360,11 @@ fn penalized_informations_are_not_planned_in_pruned_mode() {
     };
     let score = EntropyScore::new(weights, params).unwrap();
     let forward = SymmetricNoise::new(0.0).unwrap();
-    let infos = InfoSpace::is_and_is_not(&layout, |_| (0..5).collect(), |is, _, v| {
-        format!("{}({v})", if is { "At" } else { "NotAt" })
-    })
+    let infos = InfoSpace::is_and_is_not(
+        &layout,
+        |_| (0..5).collect(),
+        |is, _, v| format!("{}({v})", if is { "At" } else { "NotAt" }),
+    )
     .unwrap();
     let agent = |p: [f64; 5]| FactoredBelief::from_factors(&[p.to_vec()], "agent").unwrap();
     let trajectory = [
@@ -379,7 +381,9 @@ fn penalized_informations_are_not_planned_in_pruned_mode() {
         previous_given: false,
     };
     let exact = InfoPlanner::new(EXACT).plan(&problem).unwrap();
-    let pruned = InfoPlanner::new(PlanMode::default()).plan(&problem).unwrap();
+    let pruned = InfoPlanner::new(PlanMode::default())
+        .plan(&problem)
+        .unwrap();
     let text = |plan: &InfoPlan| -> Vec<String> {
         plan.infos
             .iter()
@@ -387,7 +391,12 @@ fn penalized_informations_are_not_planned_in_pruned_mode() {
             .collect()
     };
     assert_eq!(text(&pruned), ["null", "null", "At(0)"]);
-    assert_eq!(exact.infos.iter().flatten().count(), 3, "{:?}", text(&exact));
+    assert_eq!(
+        exact.infos.iter().flatten().count(),
+        3,
+        "{:?}",
+        text(&exact)
+    );
     let uniform_entropy = 0.2 * 5f64.ln() * 112.0;
     assert!((pruned.score - (2e-3 + uniform_entropy.powi(2))).abs() < 1e-9);
     assert!(exact.score > pruned.score + 100.0);

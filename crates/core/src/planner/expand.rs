@@ -363,9 +363,9 @@ fn expand_entropy(
             );
         }
     }
-    if let Some(j) = silent.filter(|_| {
-        !ctx.skip_penalized || entropy_before - forwarded_entropy >= threshold
-    }) {
+    if let Some(j) =
+        silent.filter(|_| !ctx.skip_penalized || entropy_before - forwarded_entropy >= threshold)
+    {
         edges += 1;
         push(
             out,
