@@ -114,8 +114,8 @@ pub struct RawPlanner {
     /// acting plan).
     #[serde(default = "default_horizon")]
     pub horizon: usize,
-    /// Pruned mode: leave out informations the human would score below the threshold
-    /// (default true).
+    /// Never plan informations the human would score below the threshold (default true;
+    /// both modes).
     #[serde(default = "default_skip_penalized")]
     pub skip_penalized: bool,
 }
@@ -256,7 +256,7 @@ pub struct Experiment {
     pub mode: PlanMode,
     /// Information planning horizon in timesteps (0: unlimited).
     pub info_horizon: usize,
-    /// Pruned mode: leave out informations scored below the threshold.
+    /// Never plan informations scored below the threshold.
     pub skip_penalized: bool,
     /// Logging.
     pub log: LogConfig,

@@ -85,8 +85,8 @@ pub struct EpisodeConfig {
     /// plan). When a window is used up the next one is planned from the human's belief then
     /// (a `horizon` plan); the acting plan is unaffected.
     pub info_horizon: usize,
-    /// Pruned mode: informations the human would score below the threshold are not planned
-    /// (see [`InfoPlanner::with_penalized_skip`]).
+    /// Informations the human would score below the threshold are not planned (see
+    /// [`InfoPlanner::with_penalized_skip`]); on by default.
     pub skip_penalized: bool,
 }
 

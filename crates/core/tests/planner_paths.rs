@@ -347,10 +347,10 @@ fn mismatched_trajectory_is_rejected() {
 /// weights {T1: 100, T2: 10, T3: 1, T4: 1, empty: 0} and f = square: telling the human the
 /// truth NotAt(T3) and NotAt(T4) raises the weighted entropy (mass moves to T1), each scores
 /// −10, and the final At(T1) then scores 40.28² instead of 36.05². Exact search finds such
-/// plans (here an even better one of the same kind); the default pruned planner sends At(T1)
-/// alone, and with the heuristic off the beam finds them too.
+/// plans (here an even better one of the same kind), and so does the beam; with the
+/// penalized-information rule on, both send At(T1) alone.
 #[test]
-fn penalized_informations_are_not_planned_in_pruned_mode() {
+fn penalized_informations_are_not_planned_under_the_rule() {
     let layout = Layout::uniform(1, 5).unwrap();
     let start = FactoredBelief::uniform(layout.clone());
     let weights = Weights::repeated(&[100.0, 10.0, 1.0, 1.0, 0.0], 1).unwrap();
@@ -382,8 +382,14 @@ fn penalized_informations_are_not_planned_in_pruned_mode() {
     };
     let exact = InfoPlanner::new(EXACT).plan(&problem).unwrap();
     let pruned = InfoPlanner::new(PlanMode::default())
+        .with_penalized_skip(true)
         .plan(&problem)
         .unwrap();
+    let constrained = InfoPlanner::new(EXACT)
+        .with_penalized_skip(true)
+        .plan(&problem)
+        .unwrap();
+    assert_eq!(constrained.infos, pruned.infos);
     let text = |plan: &InfoPlan| -> Vec<String> {
         plan.infos
             .iter()
@@ -401,7 +407,6 @@ fn penalized_informations_are_not_planned_in_pruned_mode() {
     assert!((pruned.score - (2e-3 + uniform_entropy.powi(2))).abs() < 1e-9);
     assert!(exact.score > pruned.score + 100.0);
     let unpruned = InfoPlanner::new(PlanMode::default())
-        .with_penalized_skip(false)
         .plan(&problem)
         .unwrap();
     assert!(unpruned.score > pruned.score + 100.0);

@@ -55,8 +55,8 @@ pub(crate) struct LayerContext<'a> {
     /// already allows every value the agent's does (nothing the human believes needs
     /// correcting). Such edges are not scored (counted as pruned).
     pub skip_below_threshold: bool,
-    /// Pruned mode, entropy form: informations that score below the threshold are not
-    /// candidates (counted as pruned).
+    /// Entropy form: informations that score below the threshold are not candidates (counted
+    /// as pruned).
     pub skip_penalized: bool,
     /// τ_{B_A}[t], flat.
     pub agent: &'a [f64],
@@ -341,7 +341,8 @@ fn expand_entropy(
                         .sum::<f64>()
             };
             let child_entropy = forwarded_entropy - s.factor_entropy[k] + factor_entropy;
-            if ctx.skip_penalized && !(entropy_before - child_entropy >= threshold) {
+            let gain = entropy_before - child_entropy;
+            if ctx.skip_penalized && (gain < threshold || gain.is_nan()) {
                 edges += 1;
                 skipped += 1;
                 continue;

@@ -84,7 +84,7 @@ impl InfoPlanner {
             ranks: Vec::new(),
             scratch: None,
             settled_skip: true,
-            penalized_skip: true,
+            penalized_skip: false,
         }
     }
 
@@ -98,9 +98,10 @@ impl InfoPlanner {
         self
     }
 
-    /// Turns the penalized-information heuristic of pruned mode on (the default) or off: with
-    /// the weighted-entropy score, an information whose gain is below the threshold is not a
-    /// candidate. Such an information scores the penalty now and can pay only by making a
+    /// Turns the penalized-information rule on or off (off by default, so that exact search
+    /// is exhaustive; the episode runner turns it on, `[planner] skip_penalized`): with the
+    /// weighted-entropy score, in either mode, an information whose gain is below the
+    /// threshold is not a candidate. Such an information scores the penalty now and can pay only by making a
     /// later one larger: with weights that differ, telling the truth about a low-weight value
     /// can raise the weighted entropy, and a superlinear f then rewards first raising the
     /// human's uncertainty and then removing it. A planner for a human teammate should not
@@ -265,7 +266,7 @@ impl InfoPlanner {
                 factor_infos: &factor_infos,
                 silent_outside,
                 skip_below_threshold: self.settled_skip && targets.is_some() && track_live,
-                skip_penalized: self.penalized_skip && targets.is_some(),
+                skip_penalized: self.penalized_skip && entropy_form.is_some(),
                 agent: agent.as_flat(),
             };
             let (limit, exact) = match self.mode {
