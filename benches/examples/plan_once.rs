@@ -39,6 +39,9 @@ fn main() {
     for _ in 0..reps {
         let plan = pool.install(|| planner.plan(&problem)).unwrap();
         times.push(plan.stats.runtime_s);
+        if std::env::var("STATS").is_ok() {
+            eprintln!("{:?}", plan.stats);
+        }
         digest = plan.score.to_bits();
         for i in &plan.infos {
             digest = digest.rotate_left(7) ^ i.map_or(u64::MAX, |j| j as u64);

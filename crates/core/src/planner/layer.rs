@@ -82,6 +82,66 @@ impl NodeBuilder<'_> {
         })
     }
 
+    /// Whether two edges lead to bit-identical children (`==` on every value), with `a` and
+    /// `b` as scratch of the belief's width. With an identity T_H only the changed factors
+    /// are built: the rest of each child is its parent's.
+    pub fn same_child(&self, x: (u32, u32), y: (u32, u32), a: &mut [f64], b: &mut [f64]) -> bool {
+        if !self.forward.is_identity() {
+            self.build_belief(x, a);
+            self.build_belief(y, b);
+            return a == b;
+        }
+        let width = self.layout.len();
+        let changed = |(parent, key): (u32, u32), out: &mut [f64]| {
+            (key != NULL_KEY).then(|| {
+                let j = key as usize - 1;
+                let k = self.infos.get(j).factor;
+                let r = self.layout.range(k);
+                let p = parent as usize * width;
+                out[r.clone()].copy_from_slice(&self.parents.beliefs[p + r.start..p + r.end]);
+                jeffrey_update(&mut out[r], self.infos.mask(j), self.parent_marginals[j]);
+                k
+            })
+        };
+        let (kx, ky) = (changed(x, a), changed(y, b));
+        let row = |parent: u32| {
+            let p = parent as usize * width;
+            &self.parents.beliefs[p..p + width]
+        };
+        let (px, py) = (row(x.0), row(y.0));
+        fn factor<'s>(
+            r: std::ops::Range<usize>,
+            built: bool,
+            parent: &'s [f64],
+            own: &'s [f64],
+        ) -> &'s [f64] {
+            if built { &own[r] } else { &parent[r] }
+        }
+        let mut touched = [kx, ky];
+        touched.sort_unstable();
+        // The changed factors, built; every other factor straight from the parents.
+        for &k in touched.iter().flatten() {
+            let r = self.layout.range(k);
+            let vx = factor(r.clone(), kx == Some(k), px, a);
+            let vy = factor(r, ky == Some(k), py, b);
+            if vx != vy {
+                return false;
+            }
+        }
+        if x.0 == y.0 {
+            return true;
+        }
+        let mut start = 0;
+        for k in touched.iter().flatten() {
+            let r = self.layout.range(*k);
+            if start < r.start && px[start..r.start] != py[start..r.start] {
+                return false;
+            }
+            start = start.max(r.end);
+        }
+        px[start..] == py[start..]
+    }
+
     /// The child's belief, factor entropies and weighted entropy.
     pub fn build(&self, origin: (u32, u32), belief: &mut [f64], entropies: &mut [f64]) -> f64 {
         let changed = self.build_belief(origin, belief);
@@ -241,5 +301,70 @@ impl<'a> GroupWork<'a> {
     /// The number of nodes in the group.
     pub fn len(&self) -> usize {
         self.counts.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::belief::{FactoredBelief, Layout};
+    use crate::human::SymmetricNoise;
+
+    /// `same_child` agrees with building both children and comparing them, on every pair of
+    /// edges out of parents that share some factors, for identity and noisy T_H.
+    #[test]
+    fn same_child_agrees_with_building_both() {
+        let layout = Layout::uniform(3, 2).unwrap();
+        let parents_flat = [
+            [0.5, 0.5, 0.25, 0.75, 1.0, 0.0],
+            [0.5, 0.5, 0.5, 0.5, 1.0, 0.0],
+            [0.5, 0.5, 0.25, 0.75, 0.5, 0.5],
+        ];
+        let mut parents = Layer::default();
+        for p in &parents_flat {
+            let b = FactoredBelief::from_factors(
+                &[p[0..2].to_vec(), p[2..4].to_vec(), p[4..6].to_vec()],
+                "parent",
+            )
+            .unwrap();
+            parents.beliefs.extend_from_slice(b.as_flat());
+            parents.g.push(0.0);
+        }
+        let infos = InfoSpace::is_and_is_not(&layout, |_| vec![0, 1], |is, k, v| {
+            format!("{is}{k}{v}")
+        })
+        .unwrap();
+        // At(v) and NotAt(other value) are the same fluent on a two-value factor, so pairs of
+        // equal children exist.
+        let marginals: Vec<f64> = (0..infos.len())
+            .map(|j| if infos.get(j).values == [0] { 0.3 } else { 0.7 })
+            .collect();
+        let origins: Vec<(u32, u32)> = (0..3u32)
+            .flat_map(|p| (0..=infos.len() as u32).map(move |key| (p, key)))
+            .collect();
+        for eps in [0.0, 0.1] {
+            let forward = SymmetricNoise::new(eps).unwrap();
+            let builder = NodeBuilder {
+                layout: &layout,
+                forward: &forward,
+                infos: &infos,
+                entropy_form: None,
+                parents: &parents,
+                parent_marginals: &marginals,
+            };
+            let (mut a, mut b) = (vec![0.0; 6], vec![0.0; 6]);
+            let (mut ca, mut cb) = (vec![0.0; 6], vec![0.0; 6]);
+            let mut equal_pairs = 0;
+            for &x in &origins {
+                for &y in &origins {
+                    builder.build_belief(x, &mut ca);
+                    builder.build_belief(y, &mut cb);
+                    let expected = ca == cb;
+                    equal_pairs += usize::from(expected && x != y);
+                    assert_eq!(builder.same_child(x, y, &mut a, &mut b), expected, "{x:?} {y:?}");
+                }
+            }
+            assert!(equal_pairs > 0);
+        }
     }
 }

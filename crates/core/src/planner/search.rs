@@ -510,14 +510,11 @@ impl InfoPlanner {
             let hash = builder.child_hash(c.node, c.key, &mut self.factor_buf);
             let duplicate = match seen.get(&(hash, c.given)) {
                 Some(&n) => {
-                    builder.build_belief((c.node, c.key), child);
-                    builder.build_belief(back[n as usize], other);
-                    child == other
+                    let origin = (c.node, c.key);
+                    builder.same_child(origin, back[n as usize], child, other)
                         || (0..self.next.len()).any(|m| {
-                            self.next.given[m] == c.given && {
-                                builder.build_belief(back[m], other);
-                                child == other
-                            }
+                            self.next.given[m] == c.given
+                                && builder.same_child(origin, back[m], child, other)
                         })
                 }
                 None => false,
