@@ -330,10 +330,9 @@ mod tests {
             parents.beliefs.extend_from_slice(b.as_flat());
             parents.g.push(0.0);
         }
-        let infos = InfoSpace::is_and_is_not(&layout, |_| vec![0, 1], |is, k, v| {
-            format!("{is}{k}{v}")
-        })
-        .unwrap();
+        let infos =
+            InfoSpace::is_and_is_not(&layout, |_| vec![0, 1], |is, k, v| format!("{is}{k}{v}"))
+                .unwrap();
         // At(v) and NotAt(other value) are the same fluent on a two-value factor, so pairs of
         // equal children exist.
         let marginals: Vec<f64> = (0..infos.len())
@@ -361,7 +360,11 @@ mod tests {
                     builder.build_belief(y, &mut cb);
                     let expected = ca == cb;
                     equal_pairs += usize::from(expected && x != y);
-                    assert_eq!(builder.same_child(x, y, &mut a, &mut b), expected, "{x:?} {y:?}");
+                    assert_eq!(
+                        builder.same_child(x, y, &mut a, &mut b),
+                        expected,
+                        "{x:?} {y:?}"
+                    );
                 }
             }
             assert!(equal_pairs > 0);
