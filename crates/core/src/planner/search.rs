@@ -11,7 +11,7 @@ use crate::score::EntropyScore;
 use std::collections::HashMap;
 use std::collections::HashSet;
 use std::hash::{BuildHasherDefault, Hasher};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
@@ -365,8 +365,10 @@ impl InfoPlanner {
                 *scratch = Scratch::new(&layout);
             }
             if parallel {
-                warm.get_or_insert_with(WarmPool::start);
+                let warm = warm.get_or_insert_with(WarmPool::new);
+                warm.begin();
                 share_groups(works, scratch, &layout, &run_group);
+                warm.bridge();
             } else {
                 for (g, work) in works.into_iter().enumerate() {
                     run_group(scratch, g, work);
@@ -543,34 +545,62 @@ fn pair(p: &Picked) -> u64 {
 
 type VisitedSet = HashSet<u64, BuildHasherDefault<Folding>>;
 
-/// Keeps the pool's other threads awake while one plan runs: each spins, running whatever
-/// work the pool has (the plan's groups among it). A worker that has gone to sleep takes tens
-/// of microseconds to wake on a virtual machine, a good part of a layer. The spinners are
-/// detached, so the plan never waits for one; they stop when this is dropped.
+/// Keeps the pool's other threads awake from the end of one parallel section of a plan to
+/// the start of the next: a sleeping rayon worker takes tens of microseconds to wake on a
+/// virtual machine, a good part of a layer. At the end of a section one spinner per other
+/// thread is spawned; it spins until the next section begins (or the plan ends) and then
+/// returns, so that its thread, awake, takes the new section's work. Spinners never run
+/// other work, and one that lands on the planning thread itself returns at once, so a
+/// spinner can delay another thread by at most one layer and never blocks the plan.
 struct WarmPool {
-    stop: Arc<AtomicBool>,
+    state: Arc<WarmState>,
+}
+
+struct WarmState {
+    section: AtomicU64,
+    stop: AtomicBool,
+    owner: Option<usize>,
 }
 
 impl WarmPool {
-    fn start() -> Self {
-        let stop = Arc::new(AtomicBool::new(false));
+    fn new() -> Self {
+        Self {
+            state: Arc::new(WarmState {
+                section: AtomicU64::new(0),
+                stop: AtomicBool::new(false),
+                owner: rayon::current_thread_index(),
+            }),
+        }
+    }
+
+    /// A parallel section begins: the spinners return.
+    fn begin(&self) {
+        self.state.section.fetch_add(1, Ordering::Release);
+    }
+
+    /// A parallel section has ended: spin the other threads until the next one begins.
+    fn bridge(&self) {
+        let section = self.state.section.load(Ordering::Acquire);
         for _ in 1..rayon::current_num_threads() {
-            let stop = Arc::clone(&stop);
+            let state = Arc::clone(&self.state);
             rayon::spawn(move || {
-                while !stop.load(Ordering::Acquire) {
-                    if rayon::yield_now() != Some(rayon::Yield::Executed) {
-                        std::hint::spin_loop();
-                    }
+                if rayon::current_thread_index() == state.owner {
+                    return;
+                }
+                let mut spins = 0u32;
+                while state.section.load(Ordering::Acquire) == section
+                    && !state.stop.load(Ordering::Acquire)
+                {
+                    pause(&mut spins);
                 }
             });
         }
-        Self { stop }
     }
 }
 
 impl Drop for WarmPool {
     fn drop(&mut self) {
-        self.stop.store(true, Ordering::Release);
+        self.state.stop.store(true, Ordering::Release);
     }
 }
 
@@ -603,10 +633,22 @@ fn share_groups<W: Send>(
             s.spawn(|_| drain(&mut Scratch::new(layout)));
         }
         drain(scratch);
+        let mut spins = 0u32;
         while finished.load(Ordering::Acquire) < total {
-            std::hint::spin_loop();
+            pause(&mut spins);
         }
     });
+}
+
+/// One step of a spin-wait: a CPU pause, and every so often a yield to the OS, so that a
+/// thread spinning on an oversubscribed machine lets the one it waits for run.
+fn pause(spins: &mut u32) {
+    *spins = spins.wrapping_add(1);
+    if spins.is_multiple_of(128) {
+        std::thread::yield_now();
+    } else {
+        std::hint::spin_loop();
+    }
 }
 
 struct Finished<'a>(&'a AtomicUsize);
