@@ -59,6 +59,8 @@ pub struct InfoPlanner {
     rank_order: Vec<u32>,
     ranks: Vec<u32>,
     scratch: Option<Scratch>,
+    /// Scratch for the pool's other threads, kept from layer to layer.
+    helper_scratch: Mutex<Vec<Scratch>>,
     settled_skip: bool,
     penalized_skip: bool,
 }
@@ -83,6 +85,7 @@ impl InfoPlanner {
             rank_order: Vec::new(),
             ranks: Vec::new(),
             scratch: None,
+            helper_scratch: Mutex::new(Vec::new()),
             settled_skip: true,
             penalized_skip: false,
         }
@@ -367,7 +370,7 @@ impl InfoPlanner {
             if parallel {
                 let warm = warm.get_or_insert_with(WarmPool::new);
                 warm.begin();
-                share_groups(works, scratch, &layout, &run_group);
+                share_groups(works, scratch, &self.helper_scratch, &layout, &run_group);
                 warm.bridge();
             } else {
                 for (g, work) in works.into_iter().enumerate() {
@@ -612,6 +615,7 @@ impl Drop for WarmPool {
 fn share_groups<W: Send>(
     works: Vec<W>,
     scratch: &mut Scratch,
+    spare: &Mutex<Vec<Scratch>>,
     layout: &Layout,
     run: &(dyn Fn(&mut Scratch, usize, W) + Sync),
 ) {
@@ -630,7 +634,14 @@ fn share_groups<W: Send>(
     };
     rayon::scope(|s| {
         for _ in 1..rayon::current_num_threads() {
-            s.spawn(|_| drain(&mut Scratch::new(layout)));
+            s.spawn(|_| {
+                let taken = spare.lock().unwrap_or_else(|e| e.into_inner()).pop();
+                let mut own = taken
+                    .filter(|s| s.width() == layout.len() && s.factors() == layout.num_factors())
+                    .unwrap_or_else(|| Scratch::new(layout));
+                drain(&mut own);
+                spare.lock().unwrap_or_else(|e| e.into_inner()).push(own);
+            });
         }
         drain(scratch);
         let mut spins = 0u32;
