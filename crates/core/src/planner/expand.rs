@@ -25,8 +25,6 @@ pub(crate) struct Candidate {
     pub node: u32,
     /// [`NULL_KEY`] or information index + 1.
     pub key: u32,
-    /// Whether the edge gives information (the child's history bit).
-    pub given: bool,
 }
 
 /// The per-layer facts every node's expansion shares.
@@ -264,13 +262,12 @@ fn expand_entropy(
     }
     let mut n = 0;
     let mut edges = 0u64;
-    let mut push = |out: &mut [Candidate], total: f64, h: f64, key: u32, given: bool| {
+    let mut push = |out: &mut [Candidate], total: f64, h: f64, key: u32| {
         out[n] = Candidate {
             total,
             priority: total + h,
             node,
             key,
-            given,
         };
         n += 1;
     };
@@ -281,7 +278,6 @@ fn expand_entropy(
         g + es.of_gain(entropy_before - forwarded_entropy, false, previous_given),
         h_forwarded,
         NULL_KEY,
-        false,
     );
     let mut silent: Option<u32> = ctx.silent_outside;
     let threshold = es.params().threshold;
@@ -360,7 +356,6 @@ fn expand_entropy(
                 g + es.of_gain(entropy_before - child_entropy, true, previous_given),
                 h,
                 j as u32 + 1,
-                true,
             );
         }
     }
@@ -373,7 +368,6 @@ fn expand_entropy(
             g + es.of_gain(entropy_before - forwarded_entropy, true, previous_given),
             h_forwarded,
             j + 1,
-            true,
         );
     }
     (n, edges, skipped)
@@ -446,7 +440,6 @@ fn expand_generic(
             priority: total,
             node,
             key: s.row_keys[i],
-            given: s.row_given[i],
         };
     }
     (count, count as u64, 0)

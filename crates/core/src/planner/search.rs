@@ -1,11 +1,10 @@
 //! The layer-by-layer longest-path search over the DAG of human beliefs.
 
 use super::expand::{Candidate, LayerContext, NULL_KEY, Scratch, expand_node};
-use super::layer::{GroupWork, Layer, NodeBuilder, belief_hash};
+use super::layer::{GroupWork, Layer, NodeBuilder, belief_hash, factor_entropy};
 use super::order::{GroupOrder, Merger, Phase, Picked, order_key};
 use super::{InfoPlan, PlanMode, PlanProblem, PlanStats};
 use crate::belief::Layout;
-use crate::entropy::weighted_entropy_of;
 use crate::error::{CoreError, Result};
 use crate::score::EntropyScore;
 use std::collections::HashMap;
@@ -104,10 +103,10 @@ impl InfoPlanner {
     /// Turns the penalized-information rule on or off (off by default, so that exact search
     /// is exhaustive; the episode runner turns it on, `[planner] skip_penalized`): with the
     /// weighted-entropy score, in either mode, an information whose gain is below the
-    /// threshold is not a candidate. Such an information scores the penalty now and can pay only by making a
-    /// later one larger: with weights that differ, telling the truth about a low-weight value
-    /// can raise the weighted entropy, and a superlinear f then rewards first raising the
-    /// human's uncertainty and then removing it. A planner for a human teammate should not
+    /// threshold is not a candidate. Such an information scores the penalty now and can pay
+    /// only by making a later one larger: with weights that differ, telling the truth about a
+    /// low-weight value can raise the weighted entropy, and a superlinear f then rewards first
+    /// raising the human's uncertainty and then removing it. A planner for a human teammate should not
     /// send what the human penalizes; this is what gives the paper's pattern of information
     /// rates (docs/RESULTS.md).
     pub fn with_penalized_skip(mut self, on: bool) -> Self {
@@ -147,8 +146,7 @@ impl InfoPlanner {
                             if s > 0 && b.factor(k) == problem.trajectory[s - 1].factor(k) {
                                 e[(s - 1) * factors + k]
                             } else {
-                                es.weights().factor_weight(k)
-                                    * weighted_entropy_of(b.factor(k), es.weights().factor(k))
+                                factor_entropy(es, &layout, b.as_flat(), k)
                             };
                     }
                 }
@@ -205,6 +203,25 @@ impl InfoPlanner {
         let mut live = vec![false; factors];
         let mut live_list: Vec<usize> = Vec::new();
 
+        let (limit, exact) = match self.mode {
+            PlanMode::Exact { max_nodes } => (max_nodes, true),
+            PlanMode::Pruned { beam_width } => (beam_width, false),
+        };
+        // In pruned mode with the optimistic estimate on, the first part of the beam goes by
+        // path score plus estimate and the rest by path score alone, so that a misleading
+        // estimate cannot empty the beam of the best paths so far.
+        let by_estimate = if exact || targets.is_none() {
+            limit
+        } else {
+            limit - limit / 2
+        };
+        let two_phase = by_estimate < limit;
+        let walk = Walk {
+            limit,
+            exact,
+            by_estimate,
+        };
+        let entropy_rows = if entropy_form.is_some() { factors } else { 0 };
         let mut warm: Option<WarmPool> = None;
         for (t, agent) in problem.trajectory.iter().enumerate() {
             if track_live {
@@ -272,19 +289,6 @@ impl InfoPlanner {
                 skip_penalized: self.penalized_skip && entropy_form.is_some(),
                 agent: agent.as_flat(),
             };
-            let (limit, exact) = match self.mode {
-                PlanMode::Exact { max_nodes } => (max_nodes, true),
-                PlanMode::Pruned { beam_width } => (beam_width, false),
-            };
-            // In pruned mode with the optimistic estimate on, the first part of the beam goes
-            // by path score plus estimate and the rest by path score alone, so that a
-            // misleading estimate cannot empty the beam of the best paths so far.
-            let by_estimate = if exact || targets.is_none() {
-                limit
-            } else {
-                limit - limit / 2
-            };
-            let two_phase = by_estimate < limit;
             let n_nodes = self.current.len();
             let group_nodes = n_nodes.div_ceil(GROUPS).max(1);
             let n_groups = n_nodes.div_ceil(group_nodes);
@@ -294,11 +298,7 @@ impl InfoPlanner {
             self.counts.resize(n_nodes, (0, 0, 0));
             self.groups.resize_with(n_groups, GroupOrder::default);
             let origins = t.checked_sub(1).map(|s| self.layers_back[s].as_slice());
-            self.current.size_for(
-                n_nodes,
-                width,
-                if entropy_form.is_some() { factors } else { 0 },
-            );
+            self.current.size_for(n_nodes, width, entropy_rows);
             let nodes = NodeBuilder {
                 layout: &layout,
                 forward: problem.forward,
@@ -310,7 +310,6 @@ impl InfoPlanner {
             let ranks = &self.ranks;
             // Each group builds its nodes' beliefs from their parents, expands them, then
             // orders its candidates by both keys: the serial walk that follows touches few.
-            let entropy_rows = if entropy_form.is_some() { factors } else { 0 };
             let run_group = |scratch: &mut Scratch, g: usize, mut work: GroupWork<'_>| {
                 // The lists grow in locals, not through the groups' headers, which share
                 // cache lines with their neighbours' (written by other threads).
@@ -383,11 +382,6 @@ impl InfoPlanner {
                 stats.pruned += skipped;
                 candidates_total += n as u64;
             }
-            let walk = Walk {
-                limit,
-                exact,
-                by_estimate,
-            };
             let back = self.select(&layout, problem, walk, candidates_total, t, &mut stats)?;
             self.layers_back.push(back);
             std::mem::swap(&mut self.current, &mut self.next);
@@ -492,9 +486,8 @@ impl InfoPlanner {
                 0 => NULL_KEY,
                 r => self.rank_order[r as usize - 1] + 1,
             };
-            let c = Candidate {
+            let c = Taken {
                 total: picked.total,
-                priority: picked.total,
                 node: picked.node,
                 key,
                 given: history && key != NULL_KEY,
@@ -670,6 +663,15 @@ impl Drop for Finished<'_> {
     }
 }
 
+/// The edge the walk takes: its parent, information key, history bit and path score.
+#[derive(Clone, Copy)]
+struct Taken {
+    node: u32,
+    key: u32,
+    given: bool,
+    total: f64,
+}
+
 /// How one layer's walk keeps nodes.
 #[derive(Clone, Copy)]
 struct Walk {
@@ -689,12 +691,7 @@ const PARALLEL_MIN_CANDIDATES: usize = 4096;
 
 /// Appends the weighted entropy of every factor of a flat belief.
 fn push_factor_entropies(es: &EntropyScore, layout: &Layout, flat: &[f64], out: &mut Vec<f64>) {
-    for k in 0..layout.num_factors() {
-        out.push(
-            es.weights().factor_weight(k)
-                * weighted_entropy_of(&flat[layout.range(k)], es.weights().factor(k)),
-        );
-    }
+    out.extend((0..layout.num_factors()).map(|k| factor_entropy(es, layout, flat, k)));
 }
 
 /// The merge map: a child's belief hash and history bit to its node.
