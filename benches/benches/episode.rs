@@ -8,44 +8,35 @@ use infogive_sim::gridworld::{GridConfig, GridDomain};
 use infogive_sim::zones::{ZonesConfig, ZonesDomain};
 use std::hint::black_box;
 
-fn human_for<D: Domain>(
-    d: &D,
-    w: &[f64],
-    f: GainFn,
-) -> (FactoredBelief, SymmetricNoise, EntropyScore) {
+/// Runs one episode of `d` with the paper's score (f = identity) and per-value weights `w`,
+/// the planner knowing R_H.
+fn known_score_episode<D: Domain>(d: &mut D, w: &[f64]) -> EpisodeSummary {
     let sizes: Vec<usize> = d.factors().iter().map(|f| f.values.len()).collect();
-    let layout = Layout::new(&sizes).unwrap();
+    let start = FactoredBelief::uniform(Layout::new(&sizes).unwrap());
+    let forward = SymmetricNoise::new(0.0).unwrap();
     let score = EntropyScore::new(
         Weights::repeated(w, sizes.len()).unwrap(),
-        ScoreParams {
-            f,
-            ..ScoreParams::default()
-        },
+        ScoreParams::default(),
     )
     .unwrap();
-    (
-        FactoredBelief::uniform(layout),
-        SymmetricNoise::new(0.0).unwrap(),
-        score,
-    )
-}
-
-fn grid_episode(n: usize, m: usize, seed: u64) -> EpisodeSummary {
-    let mut d = GridDomain::new(GridConfig::new(n, m), seed).unwrap();
-    let (start, forward, score) = human_for(&d, &[100.0, 10.0, 1.0, 1.0, 0.0], GainFn::Identity);
     let human = Human {
         forward: &forward,
         score: &score,
         start: &start,
     };
     run_episode(
-        &mut d,
+        d,
         &human,
         &mut KnownScore(&score),
         &EpisodeConfig::default(),
         &mut NoObserver,
     )
     .unwrap()
+}
+
+fn grid_episode(n: usize, m: usize, seed: u64) -> EpisodeSummary {
+    let mut d = GridDomain::new(GridConfig::new(n, m), seed).unwrap();
+    known_score_episode(&mut d, &[100.0, 10.0, 1.0, 1.0, 0.0])
 }
 
 fn zones_episode(n: usize, m: usize, seed: u64) -> EpisodeSummary {
@@ -58,20 +49,7 @@ fn zones_episode(n: usize, m: usize, seed: u64) -> EpisodeSummary {
     let w: Vec<f64> = (0..n)
         .map(|z| [100.0, 50.0, 10.0, 10.0, 1.0][z % 5])
         .collect();
-    let (start, forward, score) = human_for(&d, &w, GainFn::Identity);
-    let human = Human {
-        forward: &forward,
-        score: &score,
-        start: &start,
-    };
-    run_episode(
-        &mut d,
-        &human,
-        &mut KnownScore(&score),
-        &EpisodeConfig::default(),
-        &mut NoObserver,
-    )
-    .unwrap()
+    known_score_episode(&mut d, &w)
 }
 
 /// Episodes run inside a rayon pool, as `infogive run` runs them (a planner called from
