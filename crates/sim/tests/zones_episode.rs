@@ -1,6 +1,8 @@
 //! Whole episodes: determinism and termination under the determinize-and-replan loop.
 
 use infogive_core::domain::Domain;
+use infogive_core::planner::PlanMode;
+use infogive_core::prelude::*;
 use infogive_sim::zones::{ZonesAction, ZonesConfig, ZonesDomain, ZonesObservation};
 
 struct Trace {
@@ -119,4 +121,71 @@ fn full_episodes_recover_every_object_n10_m10() {
             tr.actions.len()
         );
     }
+}
+
+/// One episode through core's runner, as `infogive run` plays it (f = identity, the
+/// Table 1 weights): true when every object was recovered within `step_cap` steps.
+fn runner_episode_terminates(config: &ZonesConfig, seed: u64, step_cap: usize) -> bool {
+    let mut d = ZonesDomain::new(config.clone(), seed).unwrap();
+    let n = config.n_zones;
+    let w: Vec<f64> = (0..n)
+        .map(|z| [100.0, 50.0, 10.0, 10.0, 1.0][z % 5])
+        .collect();
+    let start = FactoredBelief::uniform(Layout::uniform(config.n_objects, n).unwrap());
+    let forward = SymmetricNoise::new(0.0).unwrap();
+    let score = EntropyScore::new(
+        Weights::repeated(&w, config.n_objects).unwrap(),
+        ScoreParams::default(),
+    )
+    .unwrap();
+    let human = Human {
+        forward: &forward,
+        score: &score,
+        start: &start,
+    };
+    let episode = EpisodeConfig {
+        step_cap,
+        mode: PlanMode::Pruned { beam_width: 16 },
+        ..EpisodeConfig::default()
+    };
+    run_episode(
+        &mut d,
+        &human,
+        &mut KnownScore(&score),
+        &episode,
+        &mut NoObserver,
+    )
+    .unwrap()
+    .terminated
+}
+
+/// Seeds whose episodes once searched forever (`infogive run experiments/table1-zones.toml`,
+/// N = 10, M = 10): an object sat where only two poses see it and no particle covered that
+/// spot, so the greedy search never looked there. Re-seeding a few particles on every
+/// resample after negative evidence (`inject_fraction`) makes the agent look.
+#[test]
+fn an_object_no_particle_covers_is_still_found() {
+    let c = ZonesConfig {
+        n_zones: 10,
+        n_objects: 10,
+        ..ZonesConfig::default()
+    };
+    for seed in [
+        4159361490653134604,
+        17254954658842819539,
+        1511874353946891778,
+    ] {
+        assert!(
+            runner_episode_terminates(&c, seed, 600),
+            "seed {seed}: not done after 600 steps"
+        );
+    }
+    let without = ZonesConfig {
+        inject_fraction: 0.0,
+        ..c
+    };
+    assert!(
+        !runner_episode_terminates(&without, 4159361490653134604, 600),
+        "the case no longer needs exploration: pick another seed"
+    );
 }

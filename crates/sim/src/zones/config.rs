@@ -153,6 +153,10 @@ pub struct ZonesConfig {
     pub reseed_fraction: f64,
     /// Candidate positions drawn per re-seeded particle (default 16). Allowed 1..=1000.
     pub reseed_tries: usize,
+    /// Exploration: fraction of particles re-seeded (by the same rule) whenever negative
+    /// evidence triggers a resample without depleting the filter (default 0.02). Without it
+    /// a region that no particle happens to cover is never looked at. Allowed 0..=1.
+    pub inject_fraction: f64,
     /// An object is localized when this much mass lies within `localize_radius_m` of its
     /// mode (default 0.8). Allowed (0, 1].
     pub localize_mass: f64,
@@ -204,6 +208,7 @@ impl Default for ZonesConfig {
             reseed_ess_fraction: 0.1,
             reseed_fraction: 0.2,
             reseed_tries: 16,
+            inject_fraction: 0.02,
             localize_mass: 0.8,
             localize_radius_m: 0.04,
             mode_cell_m: 0.05,
@@ -336,6 +341,7 @@ impl ZonesConfig {
         )?;
         check_f("reseed_fraction", self.reseed_fraction, C(0.0), C(1.0))?;
         check_u("reseed_tries", self.reseed_tries, 1, 1000)?;
+        check_f("inject_fraction", self.inject_fraction, C(0.0), C(1.0))?;
         check_f("localize_mass", self.localize_mass, O(0.0), C(1.0))?;
         check_f("localize_radius_m", self.localize_radius_m, O(0.0), C(1.0))?;
         check_f("mode_cell_m", self.mode_cell_m, O(0.0), C(1.0))?;

@@ -39,6 +39,10 @@
 //! `reseed_tries` uniform draws over the tables, best meaning visible in the fewest of the
 //! cones that failed to see the object so far (the belief keeps those records), so
 //! re-seeded particles are consistent with the negative evidence whenever any draw is.
+//! Exploration: every resample after negative evidence that did not deplete the filter re-seeds `inject_fraction · n`
+//! particles by the same rule. Otherwise a spot that no particle happens to cover (say, a
+//! corner of a table that only two poses see) is never looked at, and the agent can search
+//! the covered spots forever.
 
 use crate::zones::config::ZonesConfig;
 use crate::zones::observation::{DepthImage, DetectObservation, RecoveredObject};
@@ -226,6 +230,7 @@ pub(crate) struct ParticleFilter {
     reseed_ess: f64,
     reseed_fraction: f64,
     reseed_tries: usize,
+    inject_fraction: f64,
     mode_cell_m: f64,
     localize_radius_m: f64,
     localize_mass: f64,
@@ -264,6 +269,7 @@ impl ParticleFilter {
             reseed_ess: cfg.reseed_ess_fraction,
             reseed_fraction: cfg.reseed_fraction,
             reseed_tries: cfg.reseed_tries,
+            inject_fraction: cfg.inject_fraction,
             mode_cell_m: cfg.mode_cell_m,
             localize_radius_m: cfg.localize_radius_m,
             localize_mass: cfg.localize_mass,
@@ -430,8 +436,13 @@ impl ParticleFilter {
         }
         self.systematic(b, o);
         self.jitter(scene, b, o);
-        if negative && ess < self.reseed_ess * n as f64 {
-            self.reseed(scene, b, o);
+        if negative {
+            let fraction = if ess < self.reseed_ess * n as f64 {
+                self.reseed_fraction
+            } else {
+                self.inject_fraction
+            };
+            self.reseed(scene, b, o, fraction);
         }
     }
 
@@ -485,9 +496,10 @@ impl ParticleFilter {
         }
     }
 
-    fn reseed(&mut self, scene: &Scene, b: &mut ZonesBelief, o: usize) {
+    /// Re-seeds `fraction · n` evenly spaced particles of object `o` (see the module docs).
+    fn reseed(&mut self, scene: &Scene, b: &mut ZonesBelief, o: usize, fraction: f64) {
         let n = b.n;
-        let k = (self.reseed_fraction * n as f64).round() as usize;
+        let k = (fraction * n as f64).round() as usize;
         if k == 0 {
             return;
         }
