@@ -1,7 +1,8 @@
 //! Runs zones episodes as a Table 1 (right) row does (for profilers and for checking that an
 //! agent change keeps episodes the same): `zones_episodes N M TRIALS [f] [BEAM]`.
 //! Prints the mean and median planning time per episode, steps and plans, and a digest of
-//! every episode's summary.
+//! every episode's summary. SEED=s runs one seed, TRACE=1 prints the episode, INFO_HORIZON=h
+//! sets the information window.
 use infogive_core::observer::{PlanRecord, StepRecord};
 use infogive_core::planner::PlanMode;
 use infogive_core::prelude::*;
@@ -42,6 +43,10 @@ fn main() {
     let config = EpisodeConfig {
         step_cap: 3000,
         mode: PlanMode::Pruned { beam_width: beam },
+        info_horizon: std::env::var("INFO_HORIZON")
+            .map_or(EpisodeConfig::DEFAULT_INFO_HORIZON, |h| {
+                h.parse().expect("INFO_HORIZON is a number")
+            }),
         ..EpisodeConfig::default()
     };
     let pool = rayon::ThreadPoolBuilder::new()

@@ -50,6 +50,8 @@ use crate::zones::scene::{Cone, Scene, V3};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
+use std::cell::Cell;
+use std::fmt;
 use std::sync::Arc;
 
 /// Which cone an evidence record is about.
@@ -88,6 +90,36 @@ pub struct ZonesBelief {
     zones: Vec<u16>,
     recovered: Vec<bool>,
     history: Vec<Arc<EvidenceRecord>>,
+    estimates: EstimateCache,
+}
+
+/// Per object, the mode estimate of its current particles, computed on first use: the
+/// acting planner and every prediction along τ ask for it, mostly of objects whose particles
+/// did not change. Every update that changes an object's particles clears its entry.
+#[derive(Clone, Default)]
+struct EstimateCache(Vec<Cell<Option<ObjectEstimate>>>);
+
+impl EstimateCache {
+    fn new(n_objects: usize) -> Self {
+        Self(vec![Cell::new(None); n_objects])
+    }
+
+    fn clear(&self, o: usize) {
+        self.0[o].set(None);
+    }
+}
+
+/// The cache holds a function of the particles, so it never makes two beliefs differ.
+impl PartialEq for EstimateCache {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl fmt::Debug for EstimateCache {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("EstimateCache")
+    }
 }
 
 /// Read-only view of one object's particles.
@@ -141,6 +173,7 @@ impl ZonesBelief {
             zones: Vec::with_capacity(total),
             recovered: vec![false; n_objects],
             history: Vec::new(),
+            estimates: EstimateCache::new(n_objects),
         };
         for _ in 0..total {
             let (zone, x, y) = scene.sample_uniform(rng);
@@ -240,7 +273,14 @@ pub(crate) struct ParticleFilter {
     tmp_z: Vec<u16>,
     anc: Vec<usize>,
     keys: Vec<(i64, i64, usize)>,
+    packed: Vec<u64>,
 }
+
+/// Bits of each cell coordinate (offset to be non-negative) and of the particle index in a
+/// packed histogram key: sorting one `u64` is several times cheaper than sorting a triple.
+const CELL_BITS: u32 = 21;
+const INDEX_BITS: u32 = 64 - 2 * CELL_BITS;
+const CELL_OFFSET: i64 = 1 << (CELL_BITS - 1);
 
 #[inline]
 fn visible(scene: &Scene, rec: &EvidenceRecord, half_size_m: f64, tol_m: f64, p: V3) -> bool {
@@ -279,6 +319,7 @@ impl ParticleFilter {
             tmp_z: Vec::new(),
             anc: Vec::new(),
             keys: Vec::new(),
+            packed: Vec::new(),
         }
     }
 
@@ -334,6 +375,7 @@ impl ParticleFilter {
                     return;
                 }
                 b.recovered[o] = true;
+                b.estimates.clear(o);
                 let (zone, _, _) = scene.snap(r.position_m[0], r.position_m[1]);
                 let range = o * b.n..(o + 1) * b.n;
                 let w = 1.0 / b.n as f64;
@@ -363,6 +405,7 @@ impl ParticleFilter {
     }
 
     fn positive(&mut self, scene: &Scene, b: &mut ZonesBelief, o: usize, y: V3) {
+        b.estimates.clear(o);
         let n = b.n;
         let r = o * n..(o + 1) * n;
         let inv = 1.0 / (2.0 * self.sigma_m * self.sigma_m);
@@ -420,6 +463,7 @@ impl ParticleFilter {
         if !changed {
             return;
         }
+        b.estimates.clear(o);
         for w in &mut b.weights[o * n..(o + 1) * n] {
             *w /= total;
         }
@@ -540,6 +584,44 @@ impl ParticleFilter {
 
     /// The mode estimate of object `o` (see [`ObjectEstimate`]).
     pub(crate) fn estimate(&mut self, scene: &Scene, b: &ZonesBelief, o: usize) -> ObjectEstimate {
+        if let Some(e) = b.estimates.0[o].get() {
+            return e;
+        }
+        let e = self.compute_estimate(scene, b, o);
+        b.estimates.0[o].set(Some(e));
+        e
+    }
+
+    /// Sorts the histogram keys (cell x, cell y, particle), packed into `u64`s when they fit.
+    fn sort_keys(&mut self) {
+        let fits = self.keys.len() <= 1 << INDEX_BITS
+            && self
+                .keys
+                .iter()
+                .all(|&(x, y, _)| x.abs() < CELL_OFFSET && y.abs() < CELL_OFFSET);
+        if !fits {
+            self.keys.sort_unstable();
+            return;
+        }
+        self.packed.clear();
+        self.packed.extend(self.keys.iter().map(|&(x, y, i)| {
+            ((x + CELL_OFFSET) as u64) << (CELL_BITS + INDEX_BITS)
+                | ((y + CELL_OFFSET) as u64) << INDEX_BITS
+                | i as u64
+        }));
+        self.packed.sort_unstable();
+        let cell_mask = (1u64 << CELL_BITS) - 1;
+        let index_mask = (1u64 << INDEX_BITS) - 1;
+        for (key, &k) in self.keys.iter_mut().zip(&self.packed) {
+            *key = (
+                (k >> (CELL_BITS + INDEX_BITS)) as i64 - CELL_OFFSET,
+                ((k >> INDEX_BITS) & cell_mask) as i64 - CELL_OFFSET,
+                (k & index_mask) as usize,
+            );
+        }
+    }
+
+    fn compute_estimate(&mut self, scene: &Scene, b: &ZonesBelief, o: usize) -> ObjectEstimate {
         let p = b.particles(o);
         let c = self.mode_cell_m;
         self.keys.clear();
@@ -550,7 +632,7 @@ impl ParticleFilter {
                 i,
             ));
         }
-        self.keys.sort_unstable();
+        self.sort_keys();
         let mut best = (0i64, 0i64, -1.0f64);
         let mut k = 0;
         while k < self.keys.len() {
@@ -595,5 +677,51 @@ impl ParticleFilter {
             mass_near,
             localized: mass_near >= self.localize_mass,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::zones::observation::Detection;
+    use rand::SeedableRng;
+
+    /// Every estimate the cache hands out equals one computed afresh from the particles,
+    /// through detections, negative evidence, resampling, re-seeding and recoveries.
+    #[test]
+    fn cached_estimates_match_fresh_ones() {
+        let cfg = ZonesConfig::default();
+        let scene = Scene::new(&cfg).unwrap();
+        let mut filter = ParticleFilter::new(&cfg, ChaCha8Rng::seed_from_u64(3));
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let mut b = ZonesBelief::uniform(&scene, cfg.n_objects, cfg.particles_per_object, &mut rng);
+        let mut checked = 0;
+        for step in 0..60 {
+            let pose = step % scene.n_poses();
+            filter.apply_move(&mut b, pose);
+            let seen = if step % 7 == 3 {
+                let (_, x, y) = scene.sample_uniform(&mut rng);
+                vec![Detection {
+                    object: step % cfg.n_objects,
+                    position_m: [x, y, scene.object_center_z_m],
+                }]
+            } else {
+                Vec::new()
+            };
+            filter.apply_detect(&scene, &mut b, &DetectObservation { seen, depth: None });
+            if step % 11 == 10 {
+                filter.apply_recover(&scene, &mut b, None);
+            }
+            for o in b.unrecovered().collect::<Vec<_>>() {
+                let cached = filter.estimate(&scene, &b, o);
+                assert_eq!(
+                    cached,
+                    filter.compute_estimate(&scene, &b, o),
+                    "step {step}, O{o}"
+                );
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 60 * cfg.n_objects);
     }
 }
