@@ -139,7 +139,14 @@ struct Trace(bool);
 impl Observer for Trace {
     fn plan(&mut self, r: &PlanRecord<'_>) {
         if self.0 {
-            println!("  t={} replan ({})", r.t, r.reason);
+            println!(
+                "  t={} replan ({}): {} steps of τ, {:?}, plan {:.3} ms",
+                r.t,
+                r.reason,
+                r.agent_belief_trajectory.len(),
+                r.stats,
+                r.runtime_s * 1e3
+            );
         }
     }
     fn step(&mut self, r: &StepRecord<'_>) {
