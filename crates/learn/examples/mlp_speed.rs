@@ -1,7 +1,9 @@
 //! Times the paper's network (input width 180, hidden [100, 50], sigmoid, f64):
 //! (a) one training step on a batch of 100 rows, (b) a forward pass over 10,000 rows,
-//! and prints the median of many repetitions. The same measurements in PyTorch are in
-//! `mlp_speed_pytorch.py` beside this file.
+//! and prints the median of many repetitions, on two kinds of input: dense rows (every
+//! feature random) and edge rows, the planner's and the learner's real input with a
+//! noise-free T_H, where one factor (5 consecutive features of 180) changes and the rest
+//! are 0. The same measurements in PyTorch are in `mlp_speed_pytorch.py` beside this file.
 //!
 //! ```sh
 //! cargo run --release -p infogive-learn --example mlp_speed
@@ -41,6 +43,8 @@ fn main() {
     let x_train = uniform(BATCH * WIDTH);
     let y_train = uniform(BATCH);
     let x_pred = uniform(ROWS * WIDTH);
+    let edge_train = edge_rows(&x_train, BATCH);
+    let edge_pred = edge_rows(&x_pred, ROWS);
 
     let mut mlp = Mlp::new(WIDTH, &MlpConfig::default()).unwrap();
     let train = median_s(200, 2000, || {
@@ -73,6 +77,14 @@ fn main() {
     });
     assert_eq!(out, out2);
 
+    let edge_step = median_s(200, 2000, || {
+        black_box(mlp.train_step(black_box(&edge_train), black_box(&y_train)));
+    });
+    let edge_forward = median_s(5, 100, || {
+        mlp.predict_batch(black_box(&edge_pred), &mut out, &mut scratch);
+        black_box(&out);
+    });
+
     println!("infogive-learn MLP, f64, width {WIDTH}, hidden [100, 50], sigmoid");
     println!(
         "train step, batch {BATCH}, 1 thread:   median {:>9.1} µs",
@@ -86,4 +98,23 @@ fn main() {
         "forward, {ROWS} rows, 2 threads: median {:>9.1} µs",
         forward2 * 1e6
     );
+    println!(
+        "edge rows: train step, batch {BATCH}, 1 thread: median {:>9.1} µs",
+        edge_step * 1e6
+    );
+    println!(
+        "edge rows: forward, {ROWS} rows, 1 thread:  median {:>9.1} µs",
+        edge_forward * 1e6
+    );
+}
+
+/// Edge rows: row r keeps the 5 features of factor (7 r mod 36) from `dense`, the rest 0.
+fn edge_rows(dense: &[f64], rows: usize) -> Vec<f64> {
+    let mut x = vec![0.0; rows * WIDTH];
+    for r in 0..rows {
+        let f = 5 * ((7 * r) % 36);
+        let at = r * WIDTH + f;
+        x[at..at + 5].copy_from_slice(&dense[at..at + 5]);
+    }
+    x
 }

@@ -141,6 +141,15 @@ pub struct Scratch {
     acts: Vec<Vec<f64>>,
     /// Inputs of a batch padded to [`MIN_PREDICT_ROWS`].
     padded: Vec<f64>,
+    first: FirstLayerScratch,
+}
+
+/// Buffers of the first layer's mixed path: the dense rows of a chunk packed together.
+#[derive(Debug, Clone, Default)]
+struct FirstLayerScratch {
+    dense_rows: Vec<usize>,
+    inputs: Vec<f64>,
+    outputs: Vec<f64>,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -153,6 +162,7 @@ struct TrainBuffers {
     grad_b: Vec<DVector<f64>>,
     /// Wᵀ of each layer, refreshed every step for δ_{l−1} = Wᵀ δ_l (see [`transposed`]).
     w_t: Vec<DMatrix<f64>>,
+    first: FirstLayerScratch,
 }
 
 /// The regressor. Cloning it copies the parameters (and its training buffers).
@@ -318,7 +328,11 @@ impl Mlp {
         if out.is_empty() {
             return;
         }
-        let Scratch { acts, padded } = scratch;
+        let Scratch {
+            acts,
+            padded,
+            first,
+        } = scratch;
         let rows = out.len().clamp(MIN_PREDICT_ROWS, PREDICT_CHUNK);
         reserve(acts, &self.dims, rows);
         let last = self.layers.len() - 1;
@@ -332,9 +346,9 @@ impl Mlp {
                 padded.clear();
                 padded.extend_from_slice(x);
                 padded.resize(MIN_PREDICT_ROWS * d, 0.0);
-                forward(&self.layers, act, padded, MIN_PREDICT_ROWS, acts);
+                forward(&self.layers, act, padded, MIN_PREDICT_ROWS, acts, first);
             } else {
-                forward(&self.layers, act, x, n, acts);
+                forward(&self.layers, act, x, n, acts, first);
             }
             y.copy_from_slice(&acts[last][..n]);
         }
@@ -388,8 +402,9 @@ impl Mlp {
             grad_w,
             grad_b,
             w_t,
+            first,
         } = &mut self.train;
-        forward(&self.layers, act, inputs, n, acts);
+        forward(&self.layers, act, inputs, n, acts, first);
 
         // ∂L/∂ŷ_i = 2 (ŷ_i − y_i) / n.
         let mut sse = 0.0;
@@ -416,7 +431,11 @@ impl Mlp {
             };
             // ∇W = δ Aᵀ_{l−1} + 2 l2 W.
             let gw = &mut grad_w[l];
-            gw.gemm(1.0, &delta, &transposed(prev, cols, n), 0.0);
+            if l == 0 && is_sparse(nonzeros(prev), prev.len()) {
+                sparse_weight_gradient(gw, &here[0][..rows * n], prev, n);
+            } else {
+                gw.gemm(1.0, &delta, &transposed(prev, cols, n), 0.0);
+            }
             if l2 > 0.0 {
                 for (g, &wi) in gw.as_mut_slice().iter_mut().zip(w.as_slice()) {
                     *g += 2.0 * l2 * wi;
@@ -493,24 +512,125 @@ fn transposed(data: &[f64], rows: usize, cols: usize) -> MatrixView<'_, f64, Dyn
     )
 }
 
+/// Inputs with at most this fraction of non-zero features take the sparse first layer.
+/// With a noise-free T_H an edge changes one factor of the belief, so its features are zero
+/// outside that factor (5 of 180 entries for the N = 6 grid).
+pub const SPARSE_DENSITY: f64 = 0.25;
+
+fn nonzeros(x: &[f64]) -> usize {
+    x.iter().filter(|&&v| v != 0.0).count()
+}
+
+fn is_sparse(nonzeros: usize, len: usize) -> bool {
+    nonzeros as f64 <= SPARSE_DENSITY * len as f64
+}
+
+/// `z = W x` for one input row, visiting only its non-zero features (in feature order).
+fn sparse_row_product(w: &DMatrix<f64>, x: &[f64], z: &mut [f64]) {
+    let rows = w.nrows();
+    z.fill(0.0);
+    for (j, &v) in x.iter().enumerate() {
+        if v != 0.0 {
+            let column = &w.as_slice()[j * rows..(j + 1) * rows];
+            for (zi, &wi) in z.iter_mut().zip(column) {
+                *zi += v * wi;
+            }
+        }
+    }
+}
+
+/// `∇W = δ Xᵀ` for sparse inputs: per row, one scaled copy of δ per non-zero feature.
+fn sparse_weight_gradient(gw: &mut DMatrix<f64>, delta: &[f64], x: &[f64], n: usize) {
+    let (rows, cols) = gw.shape();
+    let g = gw.as_mut_slice();
+    g.fill(0.0);
+    for i in 0..n {
+        let d = &delta[i * rows..(i + 1) * rows];
+        for (j, &v) in x[i * cols..(i + 1) * cols].iter().enumerate() {
+            if v != 0.0 {
+                for (gk, &dk) in g[j * rows..(j + 1) * rows].iter_mut().zip(d) {
+                    *gk += v * dk;
+                }
+            }
+        }
+    }
+}
+
+/// The first layer's `Z = W X` (without the bias). Each row takes its own path: a sparse
+/// row ([`SPARSE_DENSITY`]) the sparse product, the others one `gemm` over them packed
+/// together (padded to [`MIN_PREDICT_ROWS`]), so a row's result never depends on its
+/// batch.
+fn first_layer(
+    w: &DMatrix<f64>,
+    x: &[f64],
+    n: usize,
+    z: &mut [f64],
+    scratch: &mut FirstLayerScratch,
+) {
+    let (rows, cols) = w.shape();
+    scratch.dense_rows.clear();
+    for i in 0..n {
+        let row = &x[i * cols..(i + 1) * cols];
+        if is_sparse(nonzeros(row), cols) {
+            sparse_row_product(w, row, &mut z[i * rows..(i + 1) * rows]);
+        } else {
+            scratch.dense_rows.push(i);
+        }
+    }
+    let dense = scratch.dense_rows.len();
+    if dense == n && n >= MIN_PREDICT_ROWS {
+        DMatrixViewMut::from_slice(z, rows, n).gemm(
+            1.0,
+            w,
+            &DMatrixView::from_slice(&x[..cols * n], cols, n),
+            0.0,
+        );
+    } else if dense > 0 {
+        let m = dense.max(MIN_PREDICT_ROWS);
+        scratch.inputs.clear();
+        for &i in &scratch.dense_rows {
+            scratch
+                .inputs
+                .extend_from_slice(&x[i * cols..(i + 1) * cols]);
+        }
+        scratch.inputs.resize(m * cols, 0.0);
+        scratch.outputs.resize(m * rows, 0.0);
+        DMatrixViewMut::from_slice(&mut scratch.outputs[..m * rows], rows, m).gemm(
+            1.0,
+            w,
+            &DMatrixView::from_slice(&scratch.inputs, cols, m),
+            0.0,
+        );
+        for (k, &i) in scratch.dense_rows.iter().enumerate() {
+            z[i * rows..(i + 1) * rows].copy_from_slice(&scratch.outputs[k * rows..(k + 1) * rows]);
+        }
+    }
+}
+
 /// The forward pass of `n` columns of `x` (`d_0 × n`, flat), each layer's output into `acts`.
-fn forward(layers: &[Layer], act: Activation, x: &[f64], n: usize, acts: &mut [Vec<f64>]) {
+fn forward(
+    layers: &[Layer],
+    act: Activation,
+    x: &[f64],
+    n: usize,
+    acts: &mut [Vec<f64>],
+    first: &mut FirstLayerScratch,
+) {
     let last = layers.len() - 1;
     for (l, layer) in layers.iter().enumerate() {
         let (rows, cols) = layer.weights.shape();
         let (done, here) = acts.split_at_mut(l);
-        let prev: &[f64] = if l == 0 {
-            &x[..cols * n]
-        } else {
-            &done[l - 1][..cols * n]
-        };
         let z = &mut here[0][..rows * n];
-        DMatrixViewMut::from_slice(z, rows, n).gemm(
-            1.0,
-            &layer.weights,
-            &DMatrixView::from_slice(prev, cols, n),
-            0.0,
-        );
+        if l == 0 {
+            first_layer(&layer.weights, &x[..cols * n], n, z, first);
+        } else {
+            DMatrixViewMut::from_slice(z, rows, n).gemm(
+                1.0,
+                &layer.weights,
+                &DMatrixView::from_slice(&done[l - 1][..cols * n], cols, n),
+                0.0,
+            );
+        }
         let b = layer.bias.as_slice();
         for col in z.chunks_exact_mut(rows) {
             for (v, &bi) in col.iter_mut().zip(b) {

@@ -15,6 +15,19 @@ fn worst_relative_error(
     l2: f64,
     seed: u64,
 ) -> f64 {
+    worst_relative_error_with(act, (width, n), hidden, l2, seed, |_, _| true)
+}
+
+/// As [`worst_relative_error`], keeping input feature j of row i only where `keep(i, j)`
+/// (the others are 0), so that sparse rows take the sparse first layer.
+fn worst_relative_error_with(
+    act: Activation,
+    (width, n): (usize, usize),
+    hidden: Vec<usize>,
+    l2: f64,
+    seed: u64,
+    keep: impl Fn(usize, usize) -> bool,
+) -> f64 {
     let config = MlpConfig {
         hidden,
         activation: act,
@@ -29,7 +42,10 @@ fn worst_relative_error(
     p.iter_mut().for_each(|x| *x += rng.random_range(-0.5..0.5));
     mlp.set_params_flat(&p);
     let x: Vec<f64> = (0..width * n)
-        .map(|_| rng.random_range(-1.0..1.0))
+        .map(|k| {
+            let v = rng.random_range(-1.0..1.0);
+            if keep(k / width, k % width) { v } else { 0.0 }
+        })
         .collect();
     let y: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
 
@@ -119,4 +135,24 @@ fn a_step_moves_against_the_gradient() {
     let mut again = mlp.clone();
     again.set_params_flat(&before);
     assert!(mlp.objective(&x, &y, &mut s) < again.objective(&x, &y, &mut s));
+}
+
+#[test]
+fn gradients_through_the_sparse_first_layer() {
+    // Two features of 12 per row, as an edge that changes one factor: every row and the
+    // batch take the sparse paths.
+    let one_factor = |i: usize, j: usize| j / 2 == i % 6;
+    let e = worst_relative_error_with(
+        Activation::Sigmoid,
+        (12, 9),
+        vec![8, 7],
+        0.01,
+        8,
+        one_factor,
+    );
+    assert!(e < 1e-5, "sparse: {e:e}");
+    // Dense and sparse rows mixed, the batch dense enough for the dense gradient.
+    let mixed = |i: usize, j: usize| i.is_multiple_of(3) || j == i % 12;
+    let e = worst_relative_error_with(Activation::Tanh, (12, 9), vec![8, 7], 0.01, 9, mixed);
+    assert!(e < 1e-5, "mixed: {e:e}");
 }

@@ -275,3 +275,61 @@ fn the_papers_network_predicts_the_same_in_any_batch() {
         assert_eq!(&part[..], &all[start..start + len], "rows {start}..+{len}");
     }
 }
+
+/// Rows of the paper's network's input that change one factor of 5 entries, and dense ones.
+fn sparse_and_dense_rows(rows: usize) -> Vec<f64> {
+    let dense = random(14, 180 * rows);
+    let mut x = vec![0.0; 180 * rows];
+    for r in 0..rows {
+        let row = &mut x[180 * r..180 * (r + 1)];
+        if r % 5 == 2 {
+            row.copy_from_slice(&dense[180 * r..180 * (r + 1)]);
+        } else {
+            let factor = (r * 7) % 36;
+            row[5 * factor..5 * factor + 5].copy_from_slice(&dense[180 * r..180 * r + 5]);
+        }
+    }
+    x
+}
+
+#[test]
+fn sparse_rows_predict_the_same_in_any_batch() {
+    let mlp = Mlp::new(180, &MlpConfig::default()).unwrap();
+    let rows = 300;
+    let x = sparse_and_dense_rows(rows);
+    let mut all = vec![0.0; rows];
+    let mut scratch = Scratch::default();
+    mlp.predict_batch(&x, &mut all, &mut scratch);
+    for (start, len) in [(0, 1), (2, 1), (7, 3), (10, 6), (100, 33), (3, 297)] {
+        let mut part = vec![0.0; len];
+        mlp.predict_batch(
+            &x[180 * start..180 * (start + len)],
+            &mut part,
+            &mut scratch,
+        );
+        assert_eq!(&part[..], &all[start..start + len], "rows {start}..+{len}");
+    }
+}
+
+#[test]
+fn the_sparse_first_layer_agrees_with_the_dense_one() {
+    // A sparse row's prediction against the same row computed densely: the row with a
+    // tiny value in every other entry is dense, and differs from it by less than 1e-12.
+    let mlp = Mlp::new(180, &MlpConfig::default()).unwrap();
+    let x = sparse_and_dense_rows(10);
+    let mut scratch = Scratch::default();
+    for r in (0..10).filter(|r| r % 5 != 2) {
+        let row = &x[180 * r..180 * (r + 1)];
+        let filled: Vec<f64> = row
+            .iter()
+            .map(|&v| if v == 0.0 { 1e-300 } else { v })
+            .collect();
+        let (mut a, mut b) = ([0.0], [0.0]);
+        mlp.predict_batch(row, &mut a, &mut scratch);
+        mlp.predict_batch(&filled, &mut b, &mut scratch);
+        assert!(
+            (a[0] - b[0]).abs() <= 1e-12 * a[0].abs().max(1.0),
+            "row {r}: {a:?} {b:?}"
+        );
+    }
+}
