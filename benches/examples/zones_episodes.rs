@@ -63,6 +63,7 @@ fn main() {
     };
     let trace = std::env::var("TRACE").is_ok();
     let trials = seeds.len();
+    let mut observer = Trace(trace, 0.0, 0.0, 0);
     for seed in seeds {
         let cfg = ZonesConfig {
             n_zones: n,
@@ -72,12 +73,13 @@ fn main() {
         let mut d = ZonesDomain::new(cfg, seed).unwrap();
         let s = pool
             .install(|| {
+                let observer = &mut observer;
                 run_episode(
                     &mut d,
                     &human,
                     &mut KnownScore(&score),
                     &config,
-                    &mut Trace(trace),
+                    observer,
                 )
             })
             .unwrap();
@@ -122,6 +124,13 @@ fn main() {
     let k = trials as f64;
     let mean = times.iter().sum::<f64>() / k;
     times.sort_by(f64::total_cmp);
+    let plans_f = plans as f64;
+    println!(
+        "per replan: {:.3} ms, of which DAG search {:.3} ms ({:.0} edges)",
+        observer.1 / plans_f * 1e3,
+        observer.2 / plans_f * 1e3,
+        observer.3 as f64 / plans_f
+    );
     println!(
         "N={n} M={m} {f:?}: planning mean {:.3} ms median {:.3} ms per episode; {:.1} steps, \
          {:.2} plans, score {:.1}, {capped} capped; digest {digest:016x}",
@@ -133,11 +142,14 @@ fn main() {
     );
 }
 
-/// Prints steps and replans when on.
-struct Trace(bool);
+/// Prints steps and replans when on; sums the replans' time and their DAG search's.
+struct Trace(bool, f64, f64, u64);
 
 impl Observer for Trace {
     fn plan(&mut self, r: &PlanRecord<'_>) {
+        self.1 += r.runtime_s;
+        self.2 += r.stats.runtime_s;
+        self.3 += r.stats.edges;
         if self.0 {
             println!(
                 "  t={} replan ({}): {} steps of τ, {:?}, plan {:.3} ms",
