@@ -74,13 +74,7 @@ fn main() {
         let s = pool
             .install(|| {
                 let observer = &mut observer;
-                run_episode(
-                    &mut d,
-                    &human,
-                    &mut KnownScore(&score),
-                    &config,
-                    observer,
-                )
+                run_episode(&mut d, &human, &mut KnownScore(&score), &config, observer)
             })
             .unwrap();
         if !s.terminated && trace {
