@@ -10,6 +10,13 @@
 //! `matrixmultiply`) into a preallocated buffer; `δ Aᵀ` reads A through a strided view,
 //! `Wᵀ δ` uses a transposed copy of W refreshed each step (see `transposed` below).
 //!
+//! # Sparse inputs
+//! The first layer is the exception. A row with at most [`SPARSE_DENSITY`] of its features
+//! non-zero (an edge of the planner changes one factor of the belief, so its features are
+//! zero elsewhere) is multiplied by visiting its non-zero features only; the other rows of a
+//! chunk go through one `gemm` together. A batch that is sparse as a whole gets its first
+//! weight gradient the same way.
+//!
 //! # Objective
 //! For a batch of targets y and predictions ŷ,
 //! `L = (1/n) Σ_i (ŷ_i − y_i)² + l2 · Σ_l ‖W_l‖²_F` (biases are not regularized). The
