@@ -151,12 +151,38 @@ pub struct Scratch {
     first: FirstLayerScratch,
 }
 
-/// Buffers of the first layer's mixed path: the dense rows of a chunk packed together.
+/// The first layer's buffers: every row's non-zero features (found in one pass, reused by
+/// the weight gradient), and the dense rows of a chunk packed together for one `gemm`.
 #[derive(Debug, Clone, Default)]
 struct FirstLayerScratch {
+    /// Row i's non-zero feature indices are `nonzero[starts[i]..starts[i + 1]]`.
+    nonzero: Vec<u32>,
+    starts: Vec<usize>,
     dense_rows: Vec<usize>,
     inputs: Vec<f64>,
     outputs: Vec<f64>,
+}
+
+impl FirstLayerScratch {
+    /// Lists the non-zero features of the `n` rows of `x` (`cols` features each).
+    fn index(&mut self, x: &[f64], n: usize, cols: usize) {
+        self.nonzero.clear();
+        self.starts.clear();
+        self.starts.push(0);
+        for row in x[..n * cols].chunks_exact(cols) {
+            self.nonzero.extend(
+                row.iter()
+                    .enumerate()
+                    .filter(|(_, v)| **v != 0.0)
+                    .map(|(j, _)| j as u32),
+            );
+            self.starts.push(self.nonzero.len());
+        }
+    }
+
+    fn row(&self, i: usize) -> &[u32] {
+        &self.nonzero[self.starts[i]..self.starts[i + 1]]
+    }
 }
 
 #[derive(Debug, Clone, Default)]
@@ -438,8 +464,8 @@ impl Mlp {
             };
             // ∇W = δ Aᵀ_{l−1} + 2 l2 W.
             let gw = &mut grad_w[l];
-            if l == 0 && is_sparse(nonzeros(prev), prev.len()) {
-                sparse_weight_gradient(gw, &here[0][..rows * n], prev, n);
+            if l == 0 && is_sparse(first.nonzero.len(), prev.len()) {
+                sparse_weight_gradient(gw, &here[0][..rows * n], prev, first);
             } else {
                 gw.gemm(1.0, &delta, &transposed(prev, cols, n), 0.0);
             }
@@ -524,40 +550,40 @@ fn transposed(data: &[f64], rows: usize, cols: usize) -> MatrixView<'_, f64, Dyn
 /// outside that factor (5 of 180 entries for the N = 6 grid).
 pub const SPARSE_DENSITY: f64 = 0.25;
 
-fn nonzeros(x: &[f64]) -> usize {
-    x.iter().filter(|&&v| v != 0.0).count()
-}
-
 fn is_sparse(nonzeros: usize, len: usize) -> bool {
     nonzeros as f64 <= SPARSE_DENSITY * len as f64
 }
 
-/// `z = W x` for one input row, visiting only its non-zero features (in feature order).
-fn sparse_row_product(w: &DMatrix<f64>, x: &[f64], z: &mut [f64]) {
+/// `z = W x` for one input row, visiting only its non-zero features `nonzero` (ascending).
+fn sparse_row_product(w: &DMatrix<f64>, x: &[f64], nonzero: &[u32], z: &mut [f64]) {
     let rows = w.nrows();
     z.fill(0.0);
-    for (j, &v) in x.iter().enumerate() {
-        if v != 0.0 {
-            let column = &w.as_slice()[j * rows..(j + 1) * rows];
-            for (zi, &wi) in z.iter_mut().zip(column) {
-                *zi += v * wi;
-            }
+    for &j in nonzero {
+        let j = j as usize;
+        let column = &w.as_slice()[j * rows..(j + 1) * rows];
+        for (zi, &wi) in z.iter_mut().zip(column) {
+            *zi += x[j] * wi;
         }
     }
 }
 
-/// `∇W = δ Xᵀ` for sparse inputs: per row, one scaled copy of δ per non-zero feature.
-fn sparse_weight_gradient(gw: &mut DMatrix<f64>, delta: &[f64], x: &[f64], n: usize) {
+/// `∇W = δ Xᵀ` for sparse inputs: per row, one scaled copy of δ per non-zero feature (as
+/// listed by the forward pass in `first`).
+fn sparse_weight_gradient(
+    gw: &mut DMatrix<f64>,
+    delta: &[f64],
+    x: &[f64],
+    first: &FirstLayerScratch,
+) {
     let (rows, cols) = gw.shape();
     let g = gw.as_mut_slice();
     g.fill(0.0);
-    for i in 0..n {
-        let d = &delta[i * rows..(i + 1) * rows];
-        for (j, &v) in x[i * cols..(i + 1) * cols].iter().enumerate() {
-            if v != 0.0 {
-                for (gk, &dk) in g[j * rows..(j + 1) * rows].iter_mut().zip(d) {
-                    *gk += v * dk;
-                }
+    for (i, d) in delta.chunks_exact(rows).enumerate() {
+        for &j in first.row(i) {
+            let j = j as usize;
+            let v = x[i * cols + j];
+            for (gk, &dk) in g[j * rows..(j + 1) * rows].iter_mut().zip(d) {
+                *gk += v * dk;
             }
         }
     }
@@ -566,7 +592,7 @@ fn sparse_weight_gradient(gw: &mut DMatrix<f64>, delta: &[f64], x: &[f64], n: us
 /// The first layer's `Z = W X` (without the bias). Each row takes its own path: a sparse
 /// row ([`SPARSE_DENSITY`]) the sparse product, the others one `gemm` over them packed
 /// together (padded to [`MIN_PREDICT_ROWS`]), so a row's result never depends on its
-/// batch.
+/// batch. Leaves every row's non-zero features listed in `scratch`.
 fn first_layer(
     w: &DMatrix<f64>,
     x: &[f64],
@@ -575,11 +601,13 @@ fn first_layer(
     scratch: &mut FirstLayerScratch,
 ) {
     let (rows, cols) = w.shape();
+    scratch.index(x, n, cols);
     scratch.dense_rows.clear();
     for i in 0..n {
-        let row = &x[i * cols..(i + 1) * cols];
-        if is_sparse(nonzeros(row), cols) {
-            sparse_row_product(w, row, &mut z[i * rows..(i + 1) * rows]);
+        let nonzero = scratch.row(i);
+        if is_sparse(nonzero.len(), cols) {
+            let row = &x[i * cols..(i + 1) * cols];
+            sparse_row_product(w, row, nonzero, &mut z[i * rows..(i + 1) * rows]);
         } else {
             scratch.dense_rows.push(i);
         }
