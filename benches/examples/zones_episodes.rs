@@ -63,7 +63,10 @@ fn main() {
     };
     let trace = std::env::var("TRACE").is_ok();
     let trials = seeds.len();
-    let mut observer = Trace(trace, 0.0, 0.0, 0);
+    let mut observer = Trace {
+        print: trace,
+        ..Trace::default()
+    };
     for seed in seeds {
         let cfg = ZonesConfig {
             n_zones: n,
@@ -121,9 +124,9 @@ fn main() {
     let plans_f = plans as f64;
     println!(
         "per replan: {:.3} ms, of which DAG search {:.3} ms ({:.0} edges)",
-        observer.1 / plans_f * 1e3,
-        observer.2 / plans_f * 1e3,
-        observer.3 as f64 / plans_f
+        observer.replan_s / plans_f * 1e3,
+        observer.search_s / plans_f * 1e3,
+        observer.edges as f64 / plans_f
     );
     println!(
         "N={n} M={m} {f:?}: planning mean {:.3} ms median {:.3} ms per episode; {:.1} steps, \
@@ -137,14 +140,20 @@ fn main() {
 }
 
 /// Prints steps and replans when on; sums the replans' time and their DAG search's.
-struct Trace(bool, f64, f64, u64);
+#[derive(Default)]
+struct Trace {
+    print: bool,
+    replan_s: f64,
+    search_s: f64,
+    edges: u64,
+}
 
 impl Observer for Trace {
     fn plan(&mut self, r: &PlanRecord<'_>) {
-        self.1 += r.runtime_s;
-        self.2 += r.stats.runtime_s;
-        self.3 += r.stats.edges;
-        if self.0 {
+        self.replan_s += r.runtime_s;
+        self.search_s += r.stats.runtime_s;
+        self.edges += r.stats.edges;
+        if self.print {
             println!(
                 "  t={} replan ({}): {} steps of τ, {:?}, plan {:.3} ms",
                 r.t,
@@ -156,7 +165,7 @@ impl Observer for Trace {
         }
     }
     fn step(&mut self, r: &StepRecord<'_>) {
-        if self.0 {
+        if self.print {
             println!("t={} {} reward {}", r.t, r.action, r.env_reward);
             if std::env::var("TRACE_FACTOR").is_ok() {
                 let k: usize = std::env::var("TRACE_FACTOR").unwrap().parse().unwrap();

@@ -67,42 +67,17 @@ pub struct Table {
     pub half_depth_m: f64,
     /// Thickness of the top slab, metres (the slab spans `top − thickness .. top`).
     pub thickness_m: f64,
-    /// (cos yaw, sin yaw), computed once: every particle update converts to table
-    /// coordinates.
-    #[serde(skip)]
-    cos_sin_yaw: [f64; 2],
 }
 
 impl Table {
-    /// A table with its top centred at `top_center_m`, rotated by `yaw_rad` about z.
-    pub fn new(
-        top_center_m: V3,
-        yaw_rad: f64,
-        half_width_m: f64,
-        half_depth_m: f64,
-        thickness_m: f64,
-    ) -> Self {
-        Self {
-            top_center_m,
-            yaw_rad,
-            half_width_m,
-            half_depth_m,
-            thickness_m,
-            cos_sin_yaw: [yaw_rad.cos(), yaw_rad.sin()],
-        }
-    }
-
     /// The radial unit vector (x, y) pointing away from the robot.
-    #[inline]
     pub fn radial(&self) -> [f64; 2] {
-        self.cos_sin_yaw
+        [self.yaw_rad.cos(), self.yaw_rad.sin()]
     }
 
     /// The tangential unit vector (x, y), counter-clockwise along the ring.
-    #[inline]
     pub fn tangential(&self) -> [f64; 2] {
-        let [c, s] = self.cos_sin_yaw;
-        [-s, c]
+        [-self.yaw_rad.sin(), self.yaw_rad.cos()]
     }
 
     /// World (x, y) to table coordinates (tangential u, radial v) about the top centre.
@@ -262,17 +237,17 @@ impl Scene {
         let tables: Vec<Table> = (0..n)
             .map(|k| {
                 let yaw = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
-                Table::new(
-                    [
+                Table {
+                    top_center_m: [
                         ring_radius_m * yaw.cos(),
                         ring_radius_m * yaw.sin(),
                         cfg.table_height_m,
                     ],
-                    yaw,
-                    hw,
-                    hd,
-                    cfg.table_thickness_m,
-                )
+                    yaw_rad: yaw,
+                    half_width_m: hw,
+                    half_depth_m: hd,
+                    thickness_m: cfg.table_thickness_m,
+                }
             })
             .collect();
         let h = cfg.object_half_size_m;
