@@ -1,8 +1,11 @@
 //! Plans one grid-sweep instance many times (for profilers and for checking that a planner
 //! change keeps plans bit for bit): `plan_once N M REPS [BEAM] [exact_steps] [f]`.
 //! BEAM 0 means exact search over the first `exact_steps` steps; f is identity, square or log.
+//! With `ALTERNATE=1` it plans on a one-thread and a two-thread pool in turn, REPS times each,
+//! and prints both medians and the median of the paired ratios: on a noisy machine, pairs
+//! taken a few milliseconds apart see the same conditions.
 use infogive_benches::grid_sweep;
-use infogive_core::planner::{InfoPlanner, PlanMode};
+use infogive_core::planner::{InfoPlanner, PlanMode, PlanProblem};
 use infogive_core::prelude::*;
 
 fn main() {
@@ -31,6 +34,10 @@ fn main() {
     } else {
         PlanMode::Pruned { beam_width: beam }
     };
+    if std::env::var("ALTERNATE").is_ok() {
+        alternate(&problem, mode, reps);
+        return;
+    }
     let mut planner = InfoPlanner::new(mode);
     let mut times = Vec::new();
     let mut digest = 0u64;
@@ -52,5 +59,43 @@ fn main() {
     println!(
         "median {:.2} ms  plan digest {digest:016x}",
         times[times.len() / 2] * 1e3
+    );
+}
+
+fn alternate(problem: &PlanProblem<'_>, mode: PlanMode, reps: usize) {
+    let pools: Vec<rayon::ThreadPool> = [1, 2]
+        .iter()
+        .map(|&n| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .unwrap()
+        })
+        .collect();
+    let mut planners = [InfoPlanner::new(mode), InfoPlanner::new(mode)];
+    let mut times = [Vec::new(), Vec::new()];
+    let mut ratios = Vec::new();
+    for rep in 0..reps + 1 {
+        let mut pair = [0.0; 2];
+        for (k, (pool, planner)) in pools.iter().zip(&mut planners).enumerate() {
+            let plan = pool.install(|| planner.plan(problem)).unwrap();
+            pair[k] = plan.stats.runtime_s;
+        }
+        // The first pair warms the buffers.
+        if rep > 0 {
+            times[0].push(pair[0]);
+            times[1].push(pair[1]);
+            ratios.push(pair[0] / pair[1]);
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (one, two) = (median(&mut times[0]) * 1e3, median(&mut times[1]) * 1e3);
+    println!(
+        "1 thread {one:.2} ms  2 threads {two:.2} ms  ratio of medians {:.3}  median paired ratio {:.3}",
+        one / two,
+        median(&mut ratios)
     );
 }

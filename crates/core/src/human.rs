@@ -83,6 +83,29 @@ impl ForwardModel for SymmetricNoise {
 /// over the side's values; a side with no mass that q gives none stays at 0 (0/0 = 0).
 pub fn jeffrey_update(dist: &mut [f64], holds: &[bool], q: f64) {
     debug_assert_eq!(dist.len(), holds.len());
+    if let Some(rules) = jeffrey_rules(dist, holds, q) {
+        for (p, &h) in dist.iter_mut().zip(holds) {
+            *p = rules.apply(h, *p);
+        }
+    }
+}
+
+/// [`jeffrey_update`] of `src` written into `dst` (the same values, bit for bit), for
+/// callers that would otherwise copy the factor first.
+pub(crate) fn jeffrey_into(src: &[f64], holds: &[bool], q: f64, dst: &mut [f64]) {
+    debug_assert_eq!(src.len(), holds.len());
+    match jeffrey_rules(src, holds, q) {
+        Some(rules) => {
+            for ((d, &p), &h) in dst.iter_mut().zip(src).zip(holds) {
+                *d = rules.apply(h, p);
+            }
+        }
+        None => dst.copy_from_slice(src),
+    }
+}
+
+/// Each side's rule for Jeffrey's rule with marginal `q`, or `None` when it is the identity.
+fn jeffrey_rules(dist: &[f64], holds: &[bool], q: f64) -> Option<SideRules> {
     let q = if q.is_nan() { 0.0 } else { q.clamp(0.0, 1.0) };
     let mut m = 0.0;
     let mut rest = 0.0;
@@ -96,17 +119,28 @@ pub fn jeffrey_update(dist: &mut [f64], holds: &[bool], q: f64) {
         }
     }
     if (q - m).abs() <= IDENTITY_TOLERANCE {
-        return;
+        return None;
     }
     let n_rest = dist.len() - n_holds;
-    let holds_rule = side_rule(m, q, n_holds);
-    let rest_rule = side_rule(rest, 1.0 - q, n_rest);
-    for (p, &h) in dist.iter_mut().zip(holds) {
-        let rule = if h { holds_rule } else { rest_rule };
-        *p = match rule {
-            SideRule::Scale(s) => *p * s,
+    Some(SideRules {
+        holds: side_rule(m, q, n_holds),
+        rest: side_rule(rest, 1.0 - q, n_rest),
+    })
+}
+
+#[derive(Clone, Copy)]
+struct SideRules {
+    holds: SideRule,
+    rest: SideRule,
+}
+
+impl SideRules {
+    #[inline]
+    fn apply(self, holds: bool, p: f64) -> f64 {
+        match if holds { self.holds } else { self.rest } {
+            SideRule::Scale(s) => p * s,
             SideRule::Spread(x) => x,
-        };
+        }
     }
 }
 

@@ -87,6 +87,8 @@ pub(crate) struct Scratch {
     row_scores: Vec<f64>,
     /// The candidates of the node being expanded.
     pub(crate) out: Vec<Candidate>,
+    /// Scratch for child hashes and merge checks.
+    pub(crate) compare: Vec<f64>,
 }
 
 impl Scratch {
@@ -123,6 +125,7 @@ impl Scratch {
             row_keys: Vec::new(),
             row_scores: Vec::new(),
             out: Vec::new(),
+            compare: Vec::new(),
         }
     }
 }

@@ -6,7 +6,7 @@ use super::expand::{NULL_KEY, forward_into};
 use super::order::GroupOrder;
 use crate::belief::Layout;
 use crate::entropy::weighted_entropy_of;
-use crate::human::{ForwardModel, jeffrey_update};
+use crate::human::{ForwardModel, jeffrey_into, jeffrey_update};
 use crate::info::InfoSpace;
 use crate::score::EntropyScore;
 
@@ -33,16 +33,30 @@ impl Layer {
         self.forwarded_hash.clear();
     }
 
+    /// Forgets the nodes but keeps the rows: the next layer's expansion overwrites them, and
+    /// zeroing tens of megabytes of rows per layer would be serial work.
+    pub fn clear_nodes(&mut self) {
+        self.g.clear();
+        self.given.clear();
+    }
+
     pub fn len(&self) -> usize {
         self.g.len()
     }
 
-    /// Sizes the per-node rows that the layer's expansion fills in.
+    /// Sizes the per-node rows that the layer's expansion fills in (at least `nodes` rows;
+    /// rows past them are stale and never read).
     pub fn size_for(&mut self, nodes: usize, width: usize, entropy_rows: usize) {
-        self.beliefs.resize(nodes * width, 0.0);
-        self.entropy.resize(nodes, 0.0);
-        self.factor_entropy.resize(nodes * entropy_rows, 0.0);
-        self.forwarded_hash.resize(nodes, 0);
+        grow(&mut self.beliefs, nodes * width, 0.0);
+        grow(&mut self.entropy, nodes, 0.0);
+        grow(&mut self.factor_entropy, nodes * entropy_rows, 0.0);
+        grow(&mut self.forwarded_hash, nodes, 0);
+    }
+}
+
+fn grow<T: Clone>(v: &mut Vec<T>, len: usize, fill: T) {
+    if v.len() < len {
+        v.resize(len, fill);
     }
 }
 
@@ -89,7 +103,7 @@ impl NodeBuilder<'_> {
         if !self.forward.is_identity() {
             self.build_belief(x, a);
             self.build_belief(y, b);
-            return a == b;
+            return same_values(a, b);
         }
         let width = self.layout.len();
         let changed = |(parent, key): (u32, u32), out: &mut [f64]| {
@@ -98,8 +112,12 @@ impl NodeBuilder<'_> {
                 let k = self.infos.get(j).factor;
                 let r = self.layout.range(k);
                 let p = parent as usize * width;
-                out[r.clone()].copy_from_slice(&self.parents.beliefs[p + r.start..p + r.end]);
-                jeffrey_update(&mut out[r], self.infos.mask(j), self.parent_marginals[j]);
+                jeffrey_into(
+                    &self.parents.beliefs[p + r.start..p + r.end],
+                    self.infos.mask(j),
+                    self.parent_marginals[j],
+                    &mut out[r],
+                );
                 k
             })
         };
@@ -124,7 +142,7 @@ impl NodeBuilder<'_> {
             let r = self.layout.range(k);
             let vx = factor(r.clone(), kx == Some(k), px, a);
             let vy = factor(r, ky == Some(k), py, b);
-            if vx != vy {
+            if !same_values(vx, vy) {
                 return false;
             }
         }
@@ -134,12 +152,12 @@ impl NodeBuilder<'_> {
         let mut start = 0;
         for k in touched.iter().flatten() {
             let r = self.layout.range(*k);
-            if start < r.start && px[start..r.start] != py[start..r.start] {
+            if start < r.start && !same_values(&px[start..r.start], &py[start..r.start]) {
                 return false;
             }
             start = start.max(r.end);
         }
-        px[start..] == py[start..]
+        same_values(&px[start..], &py[start..])
     }
 
     /// The child's belief, factor entropies and weighted entropy.
@@ -180,12 +198,65 @@ impl NodeBuilder<'_> {
         if !self.forward.is_identity() {
             self.forward.forward_factor(k, buf);
         }
-        let before = factor_hash(k, buf);
-        jeffrey_update(buf, self.infos.mask(j), self.parent_marginals[j]);
-        forwarded
-            .wrapping_sub(before)
-            .wrapping_add(factor_hash(k, buf))
+        swap_factor_hash(
+            forwarded,
+            k,
+            buf,
+            self.infos.mask(j),
+            self.parent_marginals[j],
+        )
     }
+}
+
+/// The hash of the child through information `key` of a node whose belief after T_H is
+/// `forwarded`, with hash `forwarded_hash` (the same as [`NodeBuilder::child_hash`], for a
+/// node still at hand); `buf` is scratch.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn child_hash_of(
+    layout: &Layout,
+    infos: &InfoSpace,
+    marginals: &[f64],
+    forwarded: &[f64],
+    forwarded_hash: u64,
+    key: u32,
+    buf: &mut Vec<f64>,
+) -> u64 {
+    if key == NULL_KEY {
+        return forwarded_hash;
+    }
+    let j = key as usize - 1;
+    let k = infos.get(j).factor;
+    let factor = &forwarded[layout.range(k)];
+    buf.resize(factor.len(), 0.0);
+    jeffrey_into(factor, infos.mask(j), marginals[j], buf);
+    forwarded_hash
+        .wrapping_sub(factor_hash(k, factor))
+        .wrapping_add(factor_hash(k, buf))
+}
+
+/// `a == b` on every value (so 0.0 equals −0.0), compared eight at a time without an early
+/// exit inside a block, which the compiler turns into vector compares.
+fn same_values(a: &[f64], b: &[f64]) -> bool {
+    debug_assert_eq!(a.len(), b.len());
+    let (mut xs, mut ys) = (a.chunks_exact(8), b.chunks_exact(8));
+    for (x, y) in (&mut xs).zip(&mut ys) {
+        let mut differ = false;
+        for i in 0..8 {
+            differ |= x[i] != y[i];
+        }
+        if differ {
+            return false;
+        }
+    }
+    xs.remainder() == ys.remainder()
+}
+
+/// A belief hash with factor `k`'s term swapped for its value after Jeffrey's rule.
+fn swap_factor_hash(hash: u64, k: usize, factor: &mut [f64], mask: &[bool], q: f64) -> u64 {
+    let before = factor_hash(k, factor);
+    jeffrey_update(factor, mask, q);
+    hash.wrapping_sub(before)
+        .wrapping_add(factor_hash(k, factor))
 }
 
 /// The weighted entropy of factor `k` of a flat belief, with its factor weight.

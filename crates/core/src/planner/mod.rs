@@ -23,6 +23,7 @@
 //! so plans are bit-for-bit the same with any number of threads.
 
 mod brute;
+mod dedup;
 mod expand;
 mod layer;
 mod order;

@@ -8,6 +8,7 @@
 //! in or beside its key), so that little memory moves between the threads that write the
 //! lists and the one that walks them.
 
+use super::dedup::ShardedList;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
@@ -138,6 +139,8 @@ pub(crate) enum Phase {
 pub(crate) struct GroupOrder {
     pub by_priority: GroupList<(u128, f64)>,
     pub by_total: GroupList<u128>,
+    /// Exact mode on several threads: every candidate with its child's hash, by shard.
+    pub hashed: ShardedList,
 }
 
 /// What the walk takes next: the candidate's order key (its node and rank) and path score.

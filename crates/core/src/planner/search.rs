@@ -1,15 +1,16 @@
 //! The layer-by-layer longest-path search over the DAG of human beliefs.
 
+use super::dedup::{DedupContext, Folding, HashedEntry, SHARDS, SeenMap, Shard, merge_survivors};
 use super::expand::{Candidate, LayerContext, NULL_KEY, Scratch, expand_node};
-use super::layer::{GroupWork, Layer, NodeBuilder, belief_hash, factor_entropy};
+use super::layer::{GroupWork, Layer, NodeBuilder, belief_hash, child_hash_of, factor_entropy};
 use super::order::{GroupOrder, Merger, Phase, Picked, order_key};
 use super::{InfoPlan, PlanMode, PlanProblem, PlanStats};
 use crate::belief::Layout;
 use crate::error::{CoreError, Result};
 use crate::score::EntropyScore;
-use std::collections::HashMap;
-use std::collections::HashSet;
-use std::hash::{BuildHasherDefault, Hasher};
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, HashSet};
+use std::hash::BuildHasherDefault;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
@@ -58,6 +59,9 @@ pub struct InfoPlanner {
     rank_order: Vec<u32>,
     ranks: Vec<u32>,
     scratch: Option<Scratch>,
+    /// Exact mode on several threads: the shards of a layer's merge.
+    shards: Vec<Shard>,
+    shard_heap: BinaryHeap<Reverse<(u128, u32)>>,
     /// Scratch for the pool's other threads, kept from layer to layer.
     helper_scratch: Mutex<Vec<Scratch>>,
     settled_skip: bool,
@@ -84,6 +88,8 @@ impl InfoPlanner {
             rank_order: Vec::new(),
             ranks: Vec::new(),
             scratch: None,
+            shards: Vec::new(),
+            shard_heap: BinaryHeap::new(),
             helper_scratch: Mutex::new(Vec::new()),
             settled_skip: true,
             penalized_skip: false,
@@ -290,6 +296,12 @@ impl InfoPlanner {
                 agent: agent.as_flat(),
             };
             let n_nodes = self.current.len();
+            // Small layers stay on this thread: handing them to the pool costs more than it saves.
+            let parallel = n_nodes >= 2
+                && n_nodes * stride >= PARALLEL_MIN_CANDIDATES
+                && rayon::current_num_threads() > 1;
+            // Exact mode on several threads merges identical children by shard, in parallel.
+            let sharded = exact && parallel;
             let group_nodes = n_nodes.div_ceil(GROUPS).max(1);
             let n_groups = n_nodes.div_ceil(group_nodes);
             // What each group orders up front; the walk orders more of a group when it needs.
@@ -308,6 +320,7 @@ impl InfoPlanner {
                 parent_marginals: &self.parent_marginals,
             };
             let ranks = &self.ranks;
+            let marginals = &self.marginals;
             // Each group builds its nodes' beliefs from their parents, expands them, then
             // orders its candidates by both keys: the serial walk that follows touches few.
             let run_group = |scratch: &mut Scratch, g: usize, mut work: GroupWork<'_>| {
@@ -315,8 +328,10 @@ impl InfoPlanner {
                 // cache lines with their neighbours' (written by other threads).
                 let mut by_priority = std::mem::take(&mut work.order.by_priority.list);
                 let mut by_total = std::mem::take(&mut work.order.by_total.list);
+                let mut hashed = std::mem::take(&mut work.order.hashed.list);
                 by_priority.clear();
                 by_total.clear();
+                hashed.clear();
                 let mut out = std::mem::take(&mut scratch.out);
                 out.resize(stride, Candidate::default());
                 for local in 0..work.len() {
@@ -336,7 +351,28 @@ impl InfoPlanner {
                         row.given,
                         &mut out,
                     );
-                    *row.forwarded_hash = belief_hash(&layout, scratch.forwarded());
+                    let forwarded_hash = belief_hash(&layout, scratch.forwarded());
+                    *row.forwarded_hash = forwarded_hash;
+                    if sharded {
+                        let mut buf = std::mem::take(&mut scratch.compare);
+                        for c in &out[..count.0] {
+                            hashed.push(HashedEntry {
+                                key: order_key(c.priority, c.node, ranks[c.key as usize]),
+                                total: c.total,
+                                hash: child_hash_of(
+                                    &layout,
+                                    problem.infos,
+                                    marginals,
+                                    scratch.forwarded(),
+                                    forwarded_hash,
+                                    c.key,
+                                    &mut buf,
+                                ),
+                            });
+                        }
+                        scratch.compare = buf;
+                        continue;
+                    }
                     for c in &out[..count.0] {
                         let rank = ranks[c.key as usize];
                         by_priority.push((order_key(c.priority, c.node, rank), c.total));
@@ -348,8 +384,13 @@ impl InfoPlanner {
                 scratch.out = out;
                 work.order.by_priority.list = by_priority;
                 work.order.by_total.list = by_total;
-                work.order.by_priority.prepare(head);
-                work.order.by_total.prepare(head);
+                work.order.hashed.list = hashed;
+                if sharded {
+                    work.order.hashed.prepare();
+                } else {
+                    work.order.by_priority.prepare(head);
+                    work.order.by_total.prepare(head);
+                }
             };
             let works = GroupWork::split(
                 &mut self.counts[..n_nodes],
@@ -358,10 +399,6 @@ impl InfoPlanner {
                 group_nodes,
                 (width, entropy_rows),
             );
-            // Small layers stay on this thread: handing them to the pool costs more than it saves.
-            let parallel = n_nodes >= 2
-                && n_nodes * stride >= PARALLEL_MIN_CANDIDATES
-                && rayon::current_num_threads() > 1;
             let scratch = self.scratch.get_or_insert_with(|| Scratch::new(&layout));
             if scratch.width() != layout.len() || scratch.factors() != factors {
                 *scratch = Scratch::new(&layout);
@@ -370,6 +407,32 @@ impl InfoPlanner {
                 let warm = warm.get_or_insert_with(WarmPool::new);
                 warm.begin();
                 share_groups(works, scratch, &self.helper_scratch, &layout, &run_group);
+                if sharded {
+                    self.shards.resize_with(SHARDS, Shard::default);
+                    let lists: Vec<_> = self.groups.iter().map(|g| &g.hashed).collect();
+                    let builder = NodeBuilder {
+                        layout: &layout,
+                        forward: problem.forward,
+                        infos: problem.infos,
+                        entropy_form: None,
+                        parents: &self.current,
+                        parent_marginals: &self.marginals,
+                    };
+                    let dedup = DedupContext {
+                        groups: &lists,
+                        rank_order: &self.rank_order,
+                        history,
+                        builder: &builder,
+                    };
+                    let run_shard = |scratch: &mut Scratch, s: usize, shard: &mut Shard| {
+                        let mut compare = std::mem::take(&mut scratch.compare);
+                        compare.resize(2 * width, 0.0);
+                        shard.dedup(s, &dedup, &mut compare);
+                        scratch.compare = compare;
+                    };
+                    let shards: Vec<&mut Shard> = self.shards.iter_mut().collect();
+                    share_groups(shards, scratch, &self.helper_scratch, &layout, &run_shard);
+                }
                 warm.bridge();
             } else {
                 for (g, work) in works.into_iter().enumerate() {
@@ -382,7 +445,11 @@ impl InfoPlanner {
                 stats.pruned += skipped;
                 candidates_total += n as u64;
             }
-            let back = self.select(&layout, problem, walk, candidates_total, t, &mut stats)?;
+            let back = if sharded {
+                self.number_survivors(limit, t, &mut stats)?
+            } else {
+                self.select(&layout, problem, walk, candidates_total, t, &mut stats)?
+            };
             self.layers_back.push(back);
             std::mem::swap(&mut self.current, &mut self.next);
             std::mem::swap(&mut self.marginals, &mut self.parent_marginals);
@@ -415,6 +482,31 @@ impl InfoPlanner {
         })
     }
 
+    /// Exact mode on several threads: numbers the shards' survivors in the documented order
+    /// as the next layer's nodes (an error past `limit`).
+    fn number_survivors(
+        &mut self,
+        limit: usize,
+        t: usize,
+        stats: &mut PlanStats,
+    ) -> Result<Vec<(u32, u32)>> {
+        let kept: usize = self.shards.iter().map(|s| s.survivors.len()).sum();
+        if kept > limit {
+            return Err(CoreError::NodeLimit { limit, t });
+        }
+        self.next.clear_nodes();
+        let mut back = Vec::with_capacity(kept);
+        let next = &mut self.next;
+        merge_survivors(&self.shards, &mut self.shard_heap, |s| {
+            next.g.push(s.total);
+            next.given.push(s.given);
+            back.push(s.origin);
+        });
+        stats.nodes += kept as u64;
+        stats.merged += self.shards.iter().map(|s| s.merged).sum::<u64>();
+        Ok(back)
+    }
+
     /// Walks the candidates in the documented order, merges children with identical beliefs
     /// and keeps at most `walk.limit` (an error in exact mode, a cut in pruned mode). Children
     /// are not built here: a child's hash comes from its parent's and the one factor its
@@ -434,7 +526,7 @@ impl InfoPlanner {
             by_estimate,
         } = walk;
         let width = layout.len();
-        self.next.clear();
+        self.next.clear_nodes();
         let mut back: Vec<(u32, u32)> = Vec::new();
         let mut seen = std::mem::take(&mut self.seen);
         seen.clear();
@@ -692,30 +784,6 @@ const PARALLEL_MIN_CANDIDATES: usize = 4096;
 /// Appends the weighted entropy of every factor of a flat belief.
 fn push_factor_entropies(es: &EntropyScore, layout: &Layout, flat: &[f64], out: &mut Vec<f64>) {
     out.extend((0..layout.num_factors()).map(|k| factor_entropy(es, layout, flat, k)));
-}
-
-/// The merge map: a child's belief hash and history bit to its node.
-type SeenMap = HashMap<(u64, bool), u32, BuildHasherDefault<Folding>>;
-
-/// A multiply-fold hasher for keys that are integers already (as rustc's FxHasher).
-#[derive(Default)]
-struct Folding(u64);
-
-impl Hasher for Folding {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.write_u8(b);
-        }
-    }
-    fn write_u8(&mut self, x: u8) {
-        self.write_u64(x as u64);
-    }
-    fn write_u64(&mut self, x: u64) {
-        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x517c_c1b7_2722_0a95);
-    }
 }
 
 fn check_problem(problem: &PlanProblem<'_>, mode: PlanMode) -> Result<()> {

@@ -1,0 +1,49 @@
+//! How much faster this machine runs trivially parallel work on two threads than on one,
+//! right now: a compute loop with no shared data, split in two halves, timed on a one- and a
+//! two-thread pool in turn (`parallel_capacity [REPS]`). On a shared virtual machine this
+//! moves from run to run; quote it beside any two-thread speed-up measured at the same time.
+use std::hint::black_box;
+use std::time::Instant;
+
+fn work(n: u64) -> f64 {
+    let mut x = 1.0f64;
+    for i in 0..n {
+        x = (x * 1.000_000_1 + i as f64 * 1e-12).sqrt() + 0.5;
+    }
+    x
+}
+
+fn main() {
+    let reps: usize = std::env::args()
+        .nth(1)
+        .map(|a| a.parse().expect("number"))
+        .unwrap_or(20);
+    let pools: Vec<rayon::ThreadPool> = [1, 2]
+        .iter()
+        .map(|&n| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .unwrap()
+        })
+        .collect();
+    let n = 4_000_000;
+    let mut ratios = Vec::new();
+    for _ in 0..reps {
+        let mut pair = [0.0; 2];
+        for (k, pool) in pools.iter().enumerate() {
+            let started = Instant::now();
+            let (a, b) = pool.install(|| rayon::join(|| work(black_box(n)), || work(black_box(n))));
+            black_box(a + b);
+            pair[k] = started.elapsed().as_secs_f64();
+        }
+        ratios.push(pair[0] / pair[1]);
+    }
+    ratios.sort_by(f64::total_cmp);
+    println!(
+        "two-thread speed-up of trivially parallel work: median {:.3} (min {:.3}, max {:.3})",
+        ratios[ratios.len() / 2],
+        ratios[0],
+        ratios[ratios.len() - 1]
+    );
+}

@@ -1,0 +1,217 @@
+//! Exact mode's merge of identical children, in parallel.
+//!
+//! With no beam, every candidate of a layer is kept unless an earlier one in the documented
+//! order leads to a bit-identical child. Identical children have identical hashes, so the
+//! candidates can be split into [`SHARDS`] shards by child hash and each shard deduplicated
+//! on its own, in the global order: the first of a set of identical children wins, exactly
+//! as in one serial walk. The survivors are then numbered by one merge of the shards'
+//! ordered lists. The shard count is fixed, so results depend neither on it nor on the
+//! thread count (and equal the serial walk's, which the thread-count tests check).
+
+use super::expand::NULL_KEY;
+use super::layer::NodeBuilder;
+use super::order::key_parts;
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, HashMap};
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// How many shards a layer's candidates are split into by child hash.
+pub(crate) const SHARDS: usize = 64;
+
+const SHARD_SHIFT: u32 = 64 - SHARDS.trailing_zeros();
+
+/// The shard of a child hash.
+#[inline]
+fn shard_of(hash: u64) -> usize {
+    (hash >> SHARD_SHIFT) as usize
+}
+
+/// A candidate with its child's hash.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct HashedEntry {
+    /// The order key ([`super::order::order_key`]).
+    pub key: u128,
+    pub total: f64,
+    pub hash: u64,
+}
+
+/// One group's candidates ordered by shard, then by key.
+#[derive(Debug, Default)]
+pub(crate) struct ShardedList {
+    pub list: Vec<HashedEntry>,
+    /// Where each shard's run ends in `list`.
+    ends: Vec<u32>,
+}
+
+impl ShardedList {
+    /// Orders the list by shard, then key, and finds each shard's run.
+    pub(crate) fn prepare(&mut self) {
+        self.list
+            .sort_unstable_by_key(|e| (shard_of(e.hash), e.key));
+        self.ends.clear();
+        let mut at = 0;
+        for s in 0..SHARDS {
+            at += self.list[at..].partition_point(|e| shard_of(e.hash) == s);
+            self.ends.push(at as u32);
+        }
+    }
+
+    fn shard(&self, s: usize) -> &[HashedEntry] {
+        if self.ends.len() != SHARDS {
+            return &[];
+        }
+        let start = if s == 0 { 0 } else { self.ends[s - 1] as usize };
+        &self.list[start..self.ends[s] as usize]
+    }
+}
+
+/// A kept child: its order key, path score, edge and history bit.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Survivor {
+    pub key: u128,
+    pub total: f64,
+    pub origin: (u32, u32),
+    pub given: bool,
+}
+
+/// One shard's work and results, reused from layer to layer.
+#[derive(Default)]
+pub(crate) struct Shard {
+    entries: Vec<HashedEntry>,
+    pub survivors: Vec<Survivor>,
+    seen: SeenMap,
+    pub merged: u64,
+}
+
+/// What every shard's dedup reads.
+pub(crate) struct DedupContext<'a> {
+    pub groups: &'a [&'a ShardedList],
+    /// Rank r ≥ 1 to information index (rank 0 is null).
+    pub rank_order: &'a [u32],
+    pub history: bool,
+    pub builder: &'a NodeBuilder<'a>,
+}
+
+impl Shard {
+    /// Deduplicates shard `s` of every group's candidates in the global order; `compare` is
+    /// scratch of twice the belief width.
+    pub(crate) fn dedup(&mut self, s: usize, ctx: &DedupContext<'_>, compare: &mut [f64]) {
+        self.entries.clear();
+        for group in ctx.groups {
+            self.entries.extend_from_slice(group.shard(s));
+        }
+        self.entries.sort_unstable_by_key(|e| e.key);
+        self.survivors.clear();
+        self.seen.clear();
+        self.merged = 0;
+        let (a, b) = compare.split_at_mut(compare.len() / 2);
+        for e in &self.entries {
+            let (_, node, rank) = key_parts(e.key);
+            let key = match rank {
+                0 => NULL_KEY,
+                r => ctx.rank_order[r as usize - 1] + 1,
+            };
+            let given = ctx.history && key != NULL_KEY;
+            let origin = (node, key);
+            let duplicate = match self.seen.get(&(e.hash, given)) {
+                Some(&n) => {
+                    ctx.builder
+                        .same_child(origin, self.survivors[n as usize].origin, a, b)
+                        || self.survivors.iter().any(|m| {
+                            m.given == given && ctx.builder.same_child(origin, m.origin, a, b)
+                        })
+                }
+                None => false,
+            };
+            if duplicate {
+                self.merged += 1;
+                continue;
+            }
+            self.seen
+                .entry((e.hash, given))
+                .or_insert(self.survivors.len() as u32);
+            self.survivors.push(Survivor {
+                key: e.key,
+                total: e.total,
+                origin,
+                given,
+            });
+        }
+    }
+}
+
+/// Calls `keep` on every shard's survivors in the global order.
+pub(crate) fn merge_survivors(
+    shards: &[Shard],
+    heap: &mut BinaryHeap<Reverse<(u128, u32)>>,
+    mut keep: impl FnMut(&Survivor),
+) {
+    heap.clear();
+    let mut at = vec![0usize; shards.len()];
+    for (s, shard) in shards.iter().enumerate() {
+        if let Some(first) = shard.survivors.first() {
+            heap.push(Reverse((first.key, s as u32)));
+        }
+    }
+    while let Some(Reverse((_, s))) = heap.pop() {
+        let s = s as usize;
+        let survivors = &shards[s].survivors;
+        keep(&survivors[at[s]]);
+        at[s] += 1;
+        if let Some(next) = survivors.get(at[s]) {
+            heap.push(Reverse((next.key, s as u32)));
+        }
+    }
+}
+
+/// The merge map: a child's belief hash and history bit to its node.
+pub(crate) type SeenMap = HashMap<(u64, bool), u32, BuildHasherDefault<Folding>>;
+
+/// A multiply-fold hasher for keys that are integers already (as rustc's FxHasher).
+#[derive(Default)]
+pub(crate) struct Folding(u64);
+
+impl Hasher for Folding {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u8(b);
+        }
+    }
+    fn write_u8(&mut self, x: u8) {
+        self.write_u64(x as u64);
+    }
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x517c_c1b7_2722_0a95);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sharded_list_finds_every_shards_run_in_key_order() {
+        let mut list = ShardedList::default();
+        for i in 0..1000u64 {
+            let hash = i.wrapping_mul(0x9e37_79b9_7f4a_7c15);
+            list.list.push(HashedEntry {
+                key: ((1000 - i) as u128) << 32,
+                total: 0.0,
+                hash,
+            });
+        }
+        list.prepare();
+        let mut seen = 0;
+        for s in 0..SHARDS {
+            let run = list.shard(s);
+            assert!(run.iter().all(|e| shard_of(e.hash) == s));
+            assert!(run.windows(2).all(|w| w[0].key < w[1].key));
+            seen += run.len();
+        }
+        assert_eq!(seen, 1000);
+        assert!(ShardedList::default().shard(3).is_empty());
+    }
+}
