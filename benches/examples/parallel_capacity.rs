@@ -13,6 +13,18 @@ fn work(n: u64) -> f64 {
     x
 }
 
+/// Sweeps over a private 1 MiB buffer (L2-resident), for memory-bound work.
+fn sweep(buf: &mut [f64], rounds: usize) -> f64 {
+    let mut acc = 0.0;
+    for r in 0..rounds {
+        for (i, x) in buf.iter_mut().enumerate() {
+            *x = *x * 0.999 + (i ^ r) as f64;
+            acc += *x;
+        }
+    }
+    acc
+}
+
 fn main() {
     let reps: usize = std::env::args()
         .nth(1)
@@ -28,7 +40,9 @@ fn main() {
         })
         .collect();
     let n = 4_000_000;
-    let mut ratios = Vec::new();
+    let mut bufs = [vec![1.0f64; 1 << 17], vec![1.0f64; 1 << 17]];
+    let mut compute = Vec::new();
+    let mut memory = Vec::new();
     for _ in 0..reps {
         let mut pair = [0.0; 2];
         for (k, pool) in pools.iter().enumerate() {
@@ -37,13 +51,26 @@ fn main() {
             black_box(a + b);
             pair[k] = started.elapsed().as_secs_f64();
         }
-        ratios.push(pair[0] / pair[1]);
+        compute.push(pair[0] / pair[1]);
+        for (k, pool) in pools.iter().enumerate() {
+            let [x, y] = &mut bufs;
+            let started = Instant::now();
+            let (a, b) = pool.install(|| rayon::join(|| sweep(x, 40), || sweep(y, 40)));
+            black_box(a + b);
+            pair[k] = started.elapsed().as_secs_f64();
+        }
+        memory.push(pair[0] / pair[1]);
     }
-    ratios.sort_by(f64::total_cmp);
-    println!(
-        "two-thread speed-up of trivially parallel work: median {:.3} (min {:.3}, max {:.3})",
-        ratios[ratios.len() / 2],
-        ratios[0],
-        ratios[ratios.len() - 1]
-    );
+    for (what, ratios) in [
+        ("compute-bound", &mut compute),
+        ("L2-resident sweeps", &mut memory),
+    ] {
+        ratios.sort_by(f64::total_cmp);
+        println!(
+            "two-thread speed-up, {what}: median {:.3} (min {:.3}, max {:.3})",
+            ratios[ratios.len() / 2],
+            ratios[0],
+            ratios[ratios.len() - 1]
+        );
+    }
 }

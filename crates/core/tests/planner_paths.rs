@@ -412,10 +412,72 @@ fn penalized_informations_are_not_planned_under_the_rule() {
     assert!(unpruned.score > pruned.score + 100.0);
 }
 
-/// Exact search on layers wide enough for the pool (thousands of candidates): on several
-/// threads the identical children merge by shard, in parallel, and plans, scores and every
-/// statistic must equal the one-thread serial walk's, with and without T_H noise and the
-/// history penalty (whose bit is part of what merges).
+/// A problem whose layers are wide enough for the pool (hundreds of nodes, thousands of
+/// candidates): four factors, three steps of τ changing three factors each, the paper's
+/// kind of weights; with T_H noise `eps` and the history penalty `repeat_penalty`.
+fn wide_instance(seed: u64, eps: f64, repeat_penalty: f64, steps: usize) -> Instance {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let sizes = [3usize, 3, 4, 3];
+    let layout = Layout::new(&sizes).unwrap();
+    let start = FactoredBelief::uniform(layout.clone());
+    let mut current: Vec<Vec<f64>> = sizes.iter().map(|&n| vec![1.0 / n as f64; n]).collect();
+    let mut trajectory = Vec::new();
+    for _ in 0..steps {
+        for _ in 0..3 {
+            let k = rng.random_range(0..sizes.len());
+            current[k] = random_dist(&mut rng, sizes[k]);
+        }
+        trajectory.push(FactoredBelief::from_factors(&current, "agent").unwrap());
+    }
+    let w: Vec<Vec<f64>> = sizes
+        .iter()
+        .map(|&n| (0..n).map(|v| [1.0, 5.0, 10.0][v % 3]).collect())
+        .collect();
+    let params = ScoreParams {
+        threshold: 0.1,
+        repeat_penalty,
+        ..ScoreParams::default()
+    };
+    Instance {
+        start,
+        trajectory,
+        infos: InfoSpace::is_and_is_not(
+            &layout,
+            |k| (0..sizes[k]).collect(),
+            |is, k, v| format!("{}({v}, {k})", if is { "Is" } else { "IsNot" }),
+        )
+        .unwrap(),
+        score: EntropyScore::new(Weights::new(&w, None).unwrap(), params).unwrap(),
+        forward: SymmetricNoise::new(eps).unwrap(),
+    }
+}
+
+/// Plans `i` in `mode` on 1, 2 and 8 threads and checks that plans, score bits and every
+/// statistic agree; returns the one-thread plan.
+fn same_on_every_thread_count(i: &Instance, mode: PlanMode, what: &str) -> InfoPlan {
+    let plans: Vec<InfoPlan> = [1, 2, 8]
+        .iter()
+        .map(|&n| {
+            with_threads(n, || {
+                InfoPlanner::new(mode).plan(&problem(i, &i.score)).unwrap()
+            })
+        })
+        .collect();
+    let serial = &plans[0];
+    let counts = |p: &InfoPlan| (p.stats.nodes, p.stats.edges, p.stats.merged, p.stats.pruned);
+    for p in &plans[1..] {
+        assert_eq!(p.infos, serial.infos, "{what}");
+        assert_eq!(p.score.to_bits(), serial.score.to_bits(), "{what}");
+        assert_eq!(counts(p), counts(serial), "{what}");
+    }
+    assert!((replay(i, serial) - serial.score).abs() < 1e-9 * serial.score.abs().max(1.0));
+    plans[0].clone()
+}
+
+/// Exact search on layers wide enough for the pool: on several threads the identical
+/// children merge by shard, in parallel, and plans, scores and every statistic must equal
+/// the one-thread serial walk's, with and without T_H noise and the history penalty (whose
+/// bit is part of what merges).
 #[test]
 fn wide_exact_layers_merge_by_shard_as_the_serial_walk_does() {
     for (seed, eps, repeat_penalty) in [
@@ -424,51 +486,8 @@ fn wide_exact_layers_merge_by_shard_as_the_serial_walk_does() {
         (5, 0.05, 2.0),
         (8, 0.05, 0.0),
     ] {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let sizes = [3usize, 3, 4, 3];
-        let layout = Layout::new(&sizes).unwrap();
-        let start = FactoredBelief::uniform(layout.clone());
-        let mut current: Vec<Vec<f64>> = sizes.iter().map(|&n| vec![1.0 / n as f64; n]).collect();
-        let mut trajectory = Vec::new();
-        for _ in 0..4 {
-            for _ in 0..3 {
-                let k = rng.random_range(0..sizes.len());
-                current[k] = random_dist(&mut rng, sizes[k]);
-            }
-            trajectory.push(FactoredBelief::from_factors(&current, "agent").unwrap());
-        }
-        let w: Vec<Vec<f64>> = sizes
-            .iter()
-            .map(|&n| (0..n).map(|v| [1.0, 5.0, 10.0][v % 3]).collect())
-            .collect();
-        let params = ScoreParams {
-            threshold: 0.1,
-            repeat_penalty,
-            ..ScoreParams::default()
-        };
-        let i = Instance {
-            start,
-            trajectory,
-            infos: InfoSpace::is_and_is_not(
-                &layout,
-                |k| (0..sizes[k]).collect(),
-                |is, k, v| format!("{}({v}, {k})", if is { "Is" } else { "IsNot" }),
-            )
-            .unwrap(),
-            score: EntropyScore::new(Weights::new(&w, None).unwrap(), params).unwrap(),
-            forward: SymmetricNoise::new(eps).unwrap(),
-        };
-        let plans: Vec<InfoPlan> = [1, 2, 8]
-            .iter()
-            .map(|&n| {
-                with_threads(n, || {
-                    InfoPlanner::new(EXACT)
-                        .plan(&problem(&i, &i.score))
-                        .unwrap()
-                })
-            })
-            .collect();
-        let serial = &plans[0];
+        let i = wide_instance(seed, eps, repeat_penalty, 4);
+        let serial = same_on_every_thread_count(&i, EXACT, &format!("exact, seed {seed}"));
         // Later layers have thousands of nodes, so their candidates (27 a node) reach the
         // pool; and many children merge.
         assert!(
@@ -481,20 +500,27 @@ fn wide_exact_layers_merge_by_shard_as_the_serial_walk_does() {
             "seed {seed}: {:?}",
             serial.stats
         );
-        for p in &plans[1..] {
-            assert_eq!(p.infos, serial.infos, "seed {seed}");
-            assert_eq!(p.score.to_bits(), serial.score.to_bits(), "seed {seed}");
-            assert_eq!(
-                (p.stats.nodes, p.stats.edges, p.stats.merged, p.stats.pruned),
-                (
-                    serial.stats.nodes,
-                    serial.stats.edges,
-                    serial.stats.merged,
-                    serial.stats.pruned
-                ),
-                "seed {seed}"
-            );
+    }
+}
+
+/// Pruned search with beams wide enough for the pool: on several threads the walk assumes
+/// merges from equal hashes and confirms them in parallel afterwards; the plan, its score
+/// and every statistic must equal the one-thread walk's, which confirms each merge as it goes.
+#[test]
+fn wide_beams_plan_the_same_on_every_thread_count() {
+    for (seed, eps, repeat_penalty) in [
+        (4u64, 0.0, 0.0),
+        (3, 0.0, 2.0),
+        (5, 0.05, 2.0),
+        (8, 0.05, 0.0),
+    ] {
+        let i = wide_instance(seed, eps, repeat_penalty, 8);
+        for beam_width in [200, 600] {
+            let mode = PlanMode::Pruned { beam_width };
+            let what = format!("beam {beam_width}, seed {seed}");
+            let serial = same_on_every_thread_count(&i, mode, &what);
+            assert!(serial.stats.merged > 100, "{what}: {:?}", serial.stats);
+            assert!(serial.stats.pruned > 0, "{what}: {:?}", serial.stats);
         }
-        assert!((replay(&i, serial) - serial.score).abs() < 1e-9 * serial.score.abs().max(1.0));
     }
 }

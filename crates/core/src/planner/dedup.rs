@@ -140,27 +140,97 @@ impl Shard {
     }
 }
 
-/// Calls `keep` on every shard's survivors in the global order.
-pub(crate) fn merge_survivors(
+/// The survivors are numbered in this many key ranges, each merged on its own.
+const RANGES: usize = 16;
+
+/// One key range of the next layer: its nodes' slots and, per shard, the run of its
+/// survivors that falls in the range.
+pub(crate) struct Numbering<'a> {
+    g: &'a mut [f64],
+    given: &'a mut [bool],
+    back: &'a mut [(u32, u32)],
+    runs: Vec<(usize, usize)>,
+}
+
+/// Splits the numbering of every shard's survivors (ordered within each shard) into key
+/// ranges whose slots in the next layer are known up front, so the ranges can be merged in
+/// parallel. The splitting keys come from the largest shard (a random sample of the keys,
+/// shards being by hash); any split gives the same numbering.
+pub(crate) fn split_numbering<'a>(
     shards: &[Shard],
-    heap: &mut BinaryHeap<Reverse<(u128, u32)>>,
-    mut keep: impl FnMut(&Survivor),
-) {
-    heap.clear();
-    let mut at = vec![0usize; shards.len()];
-    for (s, shard) in shards.iter().enumerate() {
-        if let Some(first) = shard.survivors.first() {
-            heap.push(Reverse((first.key, s as u32)));
-        }
+    mut g: &'a mut [f64],
+    mut given: &'a mut [bool],
+    mut back: &'a mut [(u32, u32)],
+) -> Vec<Numbering<'a>> {
+    let Some(largest) = shards.iter().max_by_key(|s| s.survivors.len()) else {
+        return Vec::new();
+    };
+    let n = largest.survivors.len();
+    let splitters: Vec<u128> = (1..RANGES)
+        .map(|r| largest.survivors[(n * r / RANGES).min(n.saturating_sub(1))].key)
+        .collect();
+    let cuts: Vec<Vec<usize>> = shards
+        .iter()
+        .map(|shard| {
+            let mut cut = Vec::with_capacity(RANGES + 1);
+            cut.push(0);
+            cut.extend(
+                splitters
+                    .iter()
+                    .map(|&k| shard.survivors.partition_point(|s| s.key < k)),
+            );
+            cut.push(shard.survivors.len());
+            cut
+        })
+        .collect();
+    let mut ranges = Vec::with_capacity(RANGES);
+    for r in 0..RANGES {
+        let runs: Vec<(usize, usize)> = cuts.iter().map(|c| (c[r], c[r + 1])).collect();
+        let len: usize = runs.iter().map(|(a, b)| b - a).sum();
+        let (g_here, g_rest) = std::mem::take(&mut g).split_at_mut(len);
+        let (given_here, given_rest) = std::mem::take(&mut given).split_at_mut(len);
+        let (back_here, back_rest) = std::mem::take(&mut back).split_at_mut(len);
+        (g, given, back) = (g_rest, given_rest, back_rest);
+        ranges.push(Numbering {
+            g: g_here,
+            given: given_here,
+            back: back_here,
+            runs,
+        });
     }
-    while let Some(Reverse((_, s))) = heap.pop() {
-        let s = s as usize;
-        let survivors = &shards[s].survivors;
-        keep(&survivors[at[s]]);
-        at[s] += 1;
-        if let Some(next) = survivors.get(at[s]) {
-            heap.push(Reverse((next.key, s as u32)));
+    ranges
+}
+
+impl Numbering<'_> {
+    /// Merges the range's runs in key order into its slots.
+    pub(crate) fn run(self, shards: &[Shard]) {
+        let Numbering {
+            g,
+            given,
+            back,
+            mut runs,
+        } = self;
+        let mut heap = BinaryHeap::with_capacity(shards.len());
+        for (s, &(start, end)) in runs.iter().enumerate() {
+            if start < end {
+                heap.push(Reverse((shards[s].survivors[start].key, s as u32)));
+            }
         }
+        let mut slot = 0;
+        while let Some(Reverse((_, s))) = heap.pop() {
+            let s = s as usize;
+            let (at, end) = &mut runs[s];
+            let survivor = &shards[s].survivors[*at];
+            g[slot] = survivor.total;
+            given[slot] = survivor.given;
+            back[slot] = survivor.origin;
+            slot += 1;
+            *at += 1;
+            if *at < *end {
+                heap.push(Reverse((shards[s].survivors[*at].key, s as u32)));
+            }
+        }
+        debug_assert_eq!(slot, g.len());
     }
 }
 

@@ -27,6 +27,7 @@ mod dedup;
 mod expand;
 mod layer;
 mod order;
+mod ranking;
 mod search;
 
 pub use brute::brute_force;

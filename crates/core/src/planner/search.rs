@@ -1,15 +1,17 @@
 //! The layer-by-layer longest-path search over the DAG of human beliefs.
 
-use super::dedup::{DedupContext, Folding, HashedEntry, SHARDS, SeenMap, Shard, merge_survivors};
+use super::dedup::{
+    DedupContext, Folding, HashedEntry, Numbering, SHARDS, SeenMap, Shard, split_numbering,
+};
 use super::expand::{Candidate, LayerContext, NULL_KEY, Scratch, expand_node};
 use super::layer::{GroupWork, Layer, NodeBuilder, belief_hash, child_hash_of, factor_entropy};
 use super::order::{GroupOrder, Merger, Phase, Picked, order_key};
+use super::ranking::Ranking;
 use super::{InfoPlan, PlanMode, PlanProblem, PlanStats};
 use crate::belief::Layout;
 use crate::error::{CoreError, Result};
 use crate::score::EntropyScore;
-use std::cmp::Reverse;
-use std::collections::{BinaryHeap, HashSet};
+use std::collections::{HashSet, VecDeque};
 use std::hash::BuildHasherDefault;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
@@ -48,20 +50,19 @@ pub struct InfoPlanner {
     /// Per group of nodes, its candidates in order.
     groups: Vec<GroupOrder>,
     merger: Merger,
-    /// τ_{B_A} marginals of this layer and of the one before (whose edges built this one).
-    marginals: Vec<f64>,
-    parent_marginals: Vec<f64>,
+    /// τ_{B_A} marginals and ranks of this layer, and the marginals of the one before
+    /// (whose edges built this one).
+    ranking: Ranking,
     /// Two beliefs built to confirm a merge, and one factor's scratch for child hashes.
     compare: Vec<f64>,
     factor_buf: Vec<f64>,
     /// The merge map of a layer, reused from layer to layer.
     seen: SeenMap,
-    rank_order: Vec<u32>,
-    ranks: Vec<u32>,
     scratch: Option<Scratch>,
     /// Exact mode on several threads: the shards of a layer's merge.
     shards: Vec<Shard>,
-    shard_heap: BinaryHeap<Reverse<(u128, u32)>>,
+    /// Merges a walk assumed from equal hashes.
+    assumed: Vec<AssumedMerge>,
     /// Scratch for the pool's other threads, kept from layer to layer.
     helper_scratch: Mutex<Vec<Scratch>>,
     settled_skip: bool,
@@ -80,16 +81,13 @@ impl InfoPlanner {
             counts: Vec::new(),
             groups: Vec::new(),
             merger: Merger::default(),
-            marginals: Vec::new(),
-            parent_marginals: Vec::new(),
+            ranking: Ranking::default(),
             compare: Vec::new(),
             factor_buf: Vec::new(),
             seen: SeenMap::default(),
-            rank_order: Vec::new(),
-            ranks: Vec::new(),
             scratch: None,
             shards: Vec::new(),
-            shard_heap: BinaryHeap::new(),
+            assumed: Vec::new(),
             helper_scratch: Mutex::new(Vec::new()),
             settled_skip: true,
             penalized_skip: false,
@@ -257,34 +255,20 @@ impl InfoPlanner {
             } else {
                 None
             };
-            self.marginals.clear();
-            self.marginals
-                .extend(problem.infos.iter().map(|i| i.marginal(agent)));
             // Ranks: null first, then informations by marginal descending, index ascending.
-            // The previous layer's order is nearly right (few marginals change from one step to
-            // the next), and the stable sort is close to linear on nearly sorted input; the
-            // result is the same from any start, the order being total.
-            if self.rank_order.len() != problem.infos.len() || t == 0 {
-                self.rank_order.clear();
-                self.rank_order.extend(0..problem.infos.len() as u32);
-            }
-            let marginals = &self.marginals;
-            self.rank_order.sort_by(|&a, &b| {
-                marginals[b as usize]
-                    .total_cmp(&marginals[a as usize])
-                    .then(a.cmp(&b))
-            });
-            self.ranks.resize(problem.infos.len() + 1, 0);
-            self.ranks[0] = 0;
-            for (r, &j) in self.rank_order.iter().enumerate() {
-                self.ranks[j as usize + 1] = r as u32 + 1;
-            }
+            self.ranking.advance(
+                t,
+                agent,
+                t.checked_sub(1).map(|s| &problem.trajectory[s]),
+                problem.infos,
+                &factor_infos,
+            );
             let ctx = LayerContext {
                 layout: &layout,
                 forward: problem.forward,
                 score: problem.score,
                 infos: problem.infos,
-                marginals: &self.marginals,
+                marginals: &self.ranking.marginals,
                 targets: targets
                     .as_deref()
                     .map(|all| &all[t * factors..(t + 1) * factors]),
@@ -317,10 +301,10 @@ impl InfoPlanner {
                 infos: problem.infos,
                 entropy_form,
                 parents: &self.next,
-                parent_marginals: &self.parent_marginals,
+                parent_marginals: &self.ranking.parent_marginals,
             };
-            let ranks = &self.ranks;
-            let marginals = &self.marginals;
+            let ranks = &self.ranking.ranks;
+            let marginals = &self.ranking.marginals;
             // Each group builds its nodes' beliefs from their parents, expands them, then
             // orders its candidates by both keys: the serial walk that follows touches few.
             let run_group = |scratch: &mut Scratch, g: usize, mut work: GroupWork<'_>| {
@@ -403,6 +387,7 @@ impl InfoPlanner {
             if scratch.width() != layout.len() || scratch.factors() != factors {
                 *scratch = Scratch::new(&layout);
             }
+            let mut sharded_back = None;
             if parallel {
                 let warm = warm.get_or_insert_with(WarmPool::new);
                 warm.begin();
@@ -416,11 +401,11 @@ impl InfoPlanner {
                         infos: problem.infos,
                         entropy_form: None,
                         parents: &self.current,
-                        parent_marginals: &self.marginals,
+                        parent_marginals: &self.ranking.marginals,
                     };
                     let dedup = DedupContext {
                         groups: &lists,
-                        rank_order: &self.rank_order,
+                        rank_order: &self.ranking.rank_order,
                         history,
                         builder: &builder,
                     };
@@ -432,6 +417,14 @@ impl InfoPlanner {
                     };
                     let shards: Vec<&mut Shard> = self.shards.iter_mut().collect();
                     share_groups(shards, scratch, &self.helper_scratch, &layout, &run_shard);
+                    sharded_back = Some(number_survivors(
+                        &self.shards,
+                        &mut self.next,
+                        (scratch, &self.helper_scratch, &layout),
+                        limit,
+                        t,
+                        &mut stats,
+                    ));
                 }
                 warm.bridge();
             } else {
@@ -445,14 +438,21 @@ impl InfoPlanner {
                 stats.pruned += skipped;
                 candidates_total += n as u64;
             }
-            let back = if sharded {
-                self.number_survivors(limit, t, &mut stats)?
+            let back = if let Some(back) = sharded_back {
+                back?
             } else {
-                self.select(&layout, problem, walk, candidates_total, t, &mut stats)?
+                let warm = warm.as_ref().filter(|_| parallel);
+                self.select(
+                    &layout,
+                    problem,
+                    walk,
+                    (candidates_total, t),
+                    &mut stats,
+                    warm,
+                )?
             };
             self.layers_back.push(back);
             std::mem::swap(&mut self.current, &mut self.next);
-            std::mem::swap(&mut self.marginals, &mut self.parent_marginals);
         }
 
         // Best final node: highest path score, the first in layer order on ties.
@@ -482,31 +482,6 @@ impl InfoPlanner {
         })
     }
 
-    /// Exact mode on several threads: numbers the shards' survivors in the documented order
-    /// as the next layer's nodes (an error past `limit`).
-    fn number_survivors(
-        &mut self,
-        limit: usize,
-        t: usize,
-        stats: &mut PlanStats,
-    ) -> Result<Vec<(u32, u32)>> {
-        let kept: usize = self.shards.iter().map(|s| s.survivors.len()).sum();
-        if kept > limit {
-            return Err(CoreError::NodeLimit { limit, t });
-        }
-        self.next.clear_nodes();
-        let mut back = Vec::with_capacity(kept);
-        let next = &mut self.next;
-        merge_survivors(&self.shards, &mut self.shard_heap, |s| {
-            next.g.push(s.total);
-            next.given.push(s.given);
-            back.push(s.origin);
-        });
-        stats.nodes += kept as u64;
-        stats.merged += self.shards.iter().map(|s| s.merged).sum::<u64>();
-        Ok(back)
-    }
-
     /// Walks the candidates in the documented order, merges children with identical beliefs
     /// and keeps at most `walk.limit` (an error in exact mode, a cut in pruned mode). Children
     /// are not built here: a child's hash comes from its parent's and the one factor its
@@ -516,9 +491,73 @@ impl InfoPlanner {
         layout: &Layout,
         problem: &PlanProblem<'_>,
         walk: Walk,
-        candidates_total: u64,
-        t: usize,
+        (candidates_total, t): (u64, usize),
         stats: &mut PlanStats,
+        warm: Option<&WarmPool>,
+    ) -> Result<Vec<(u32, u32)>> {
+        let before = *stats;
+        if let Some(warm) = warm {
+            let back =
+                self.walk_layer(layout, problem, walk, (candidates_total, t), stats, true)?;
+            if self.confirm_merges(layout, problem, warm) && !doubting_merges() {
+                return Ok(back);
+            }
+            // Two different children with equal hashes (about one in 2^64): walk again,
+            // confirming each merge before the next step.
+            *stats = before;
+        }
+        self.walk_layer(layout, problem, walk, (candidates_total, t), stats, false)
+    }
+
+    /// Confirms, on every thread, that each merge the walk assumed from equal hashes joins
+    /// bit-identical children.
+    fn confirm_merges(
+        &mut self,
+        layout: &Layout,
+        problem: &PlanProblem<'_>,
+        warm: &WarmPool,
+    ) -> bool {
+        if self.assumed.is_empty() {
+            return true;
+        }
+        let builder = NodeBuilder {
+            layout,
+            forward: problem.forward,
+            infos: problem.infos,
+            entropy_form: None,
+            parents: &self.current,
+            parent_marginals: &self.ranking.marginals,
+        };
+        let differ = AtomicBool::new(false);
+        let width = layout.len();
+        let confirm = |scratch: &mut Scratch, _: usize, pairs: &[AssumedMerge]| {
+            let mut compare = std::mem::take(&mut scratch.compare);
+            compare.resize(2 * width, 0.0);
+            let (a, b) = compare.split_at_mut(width);
+            if pairs.iter().any(|&(x, y)| !builder.same_child(x, y, a, b)) {
+                differ.store(true, Ordering::Relaxed);
+            }
+            scratch.compare = compare;
+        };
+        let chunks: Vec<_> = self.assumed.chunks(CONFIRM_CHUNK).collect();
+        let scratch = self.scratch.get_or_insert_with(|| Scratch::new(layout));
+        warm.begin();
+        share_groups(chunks, scratch, &self.helper_scratch, layout, &confirm);
+        warm.bridge();
+        !differ.load(Ordering::Relaxed)
+    }
+
+    /// One walk over a layer's candidates. With `assume` set, a candidate whose hash and
+    /// history bit equal a kept node's is taken as merged into it and the pair recorded for
+    /// [`Self::confirm_merges`]; otherwise every merge is confirmed as it is made.
+    fn walk_layer(
+        &mut self,
+        layout: &Layout,
+        problem: &PlanProblem<'_>,
+        walk: Walk,
+        (candidates_total, t): (u64, usize),
+        stats: &mut PlanStats,
+        assume: bool,
     ) -> Result<Vec<(u32, u32)>> {
         let Walk {
             limit,
@@ -550,10 +589,11 @@ impl InfoPlanner {
             infos: problem.infos,
             entropy_form: None,
             parents: &self.current,
-            parent_marginals: &self.marginals,
+            parent_marginals: &self.ranking.marginals,
         };
         self.compare.resize(2 * width, 0.0);
         let (child, other) = self.compare.split_at_mut(width);
+        self.assumed.clear();
         loop {
             if !switched && self.next.len() == by_estimate {
                 self.merger.start(&self.groups, Phase::Total);
@@ -576,7 +616,7 @@ impl InfoPlanner {
             }
             let key = match picked.rank {
                 0 => NULL_KEY,
-                r => self.rank_order[r as usize - 1] + 1,
+                r => self.ranking.rank_order[r as usize - 1] + 1,
             };
             let c = Taken {
                 total: picked.total,
@@ -599,6 +639,10 @@ impl InfoPlanner {
             visited += 1;
             let hash = builder.child_hash(c.node, c.key, &mut self.factor_buf);
             let duplicate = match seen.get(&(hash, c.given)) {
+                Some(&n) if assume => {
+                    self.assumed.push(((c.node, c.key), back[n as usize]));
+                    true
+                }
                 Some(&n) => {
                     let origin = (c.node, c.key);
                     builder.same_child(origin, back[n as usize], child, other)
@@ -624,6 +668,41 @@ impl InfoPlanner {
         self.seen = seen;
         Ok(back)
     }
+}
+
+/// The threads a parallel section runs on: this one's scratch, the pool's others' spare
+/// scratch, and the layout scratch is sized for.
+type Workers<'w> = (&'w mut Scratch, &'w Mutex<Vec<Scratch>>, &'w Layout);
+
+/// Exact mode on several threads: numbers the shards' survivors in the documented order as
+/// the next layer's nodes (an error past `limit`), key ranges in parallel.
+fn number_survivors(
+    shards: &[Shard],
+    next: &mut Layer,
+    (scratch, spare, layout): Workers<'_>,
+    limit: usize,
+    t: usize,
+    stats: &mut PlanStats,
+) -> Result<Vec<(u32, u32)>> {
+    let kept: usize = shards.iter().map(|s| s.survivors.len()).sum();
+    if kept > limit {
+        return Err(CoreError::NodeLimit { limit, t });
+    }
+    next.clear_nodes();
+    next.g.resize(kept, 0.0);
+    next.given.resize(kept, false);
+    let mut back = vec![(0, 0); kept];
+    let ranges = split_numbering(shards, &mut next.g, &mut next.given, &mut back);
+    share_groups(
+        ranges,
+        scratch,
+        spare,
+        layout,
+        &|_, _, range: Numbering<'_>| range.run(shards),
+    );
+    stats.nodes += kept as u64;
+    stats.merged += shards.iter().map(|s| s.merged).sum::<u64>();
+    Ok(back)
 }
 
 /// A candidate's node and rank, which identify it within its layer.
@@ -705,11 +784,21 @@ fn share_groups<W: Send>(
     run: &(dyn Fn(&mut Scratch, usize, W) + Sync),
 ) {
     let total = works.len();
-    let queue = Mutex::new(works.into_iter().enumerate().rev().collect::<Vec<_>>());
+    let queue = Mutex::new(works.into_iter().enumerate().collect::<VecDeque<_>>());
     let finished = AtomicUsize::new(0);
-    let drain = |scratch: &mut Scratch| {
+    // This thread takes groups from the front and the others from the back, so that
+    // neighbouring groups, whose per-node rows share cache lines at their ends, are rarely
+    // written by two threads at once.
+    let drain = |scratch: &mut Scratch, from_front: bool| {
         loop {
-            let next = queue.lock().unwrap_or_else(|e| e.into_inner()).pop();
+            let next = {
+                let mut queue = queue.lock().unwrap_or_else(|e| e.into_inner());
+                if from_front {
+                    queue.pop_front()
+                } else {
+                    queue.pop_back()
+                }
+            };
             let Some((g, work)) = next else { break };
             // Counted even if `run` panics, so that the spin below ends and the scope
             // passes the panic on.
@@ -724,11 +813,11 @@ fn share_groups<W: Send>(
                 let mut own = taken
                     .filter(|s| s.width() == layout.len() && s.factors() == layout.num_factors())
                     .unwrap_or_else(|| Scratch::new(layout));
-                drain(&mut own);
+                drain(&mut own, false);
                 spare.lock().unwrap_or_else(|e| e.into_inner()).push(own);
             });
         }
-        drain(scratch);
+        drain(scratch, true);
         let mut spins = 0u32;
         while finished.load(Ordering::Acquire) < total {
             pause(&mut spins);
@@ -778,6 +867,12 @@ struct Walk {
 /// count.
 const GROUPS: usize = 64;
 
+/// A merge the walk assumed from equal hashes: the candidate's edge and the kept node's.
+type AssumedMerge = ((u32, u32), (u32, u32));
+
+/// Merges assumed from equal hashes are confirmed in chunks of this many.
+const CONFIRM_CHUNK: usize = 64;
+
 /// Below this many candidates in a layer, expansion stays on the calling thread.
 const PARALLEL_MIN_CANDIDATES: usize = 4096;
 
@@ -824,4 +919,117 @@ fn check_problem(problem: &PlanProblem<'_>, mode: PlanMode) -> Result<()> {
         info.check(layout, &format!("info_space[{j}]"))?;
     }
     Ok(())
+}
+
+/// Outside tests a confirmed speculative walk stands (tests can doubt it, to reach the
+/// re-walk).
+#[cfg(not(test))]
+#[inline]
+fn doubting_merges() -> bool {
+    false
+}
+
+#[cfg(test)]
+use tests::doubting_merges;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::prelude::*;
+
+    /// Set by a test to make every confirmed speculative walk count as failed, so that the
+    /// re-walk (otherwise reached only on a 64-bit hash collision) runs; counts re-walks.
+    static DOUBT: AtomicBool = AtomicBool::new(false);
+    static REWALKS: AtomicUsize = AtomicUsize::new(0);
+
+    pub(super) fn doubting_merges() -> bool {
+        let doubt = DOUBT.load(Ordering::Relaxed);
+        if doubt {
+            REWALKS.fetch_add(1, Ordering::Relaxed);
+        }
+        doubt
+    }
+
+    /// The re-walk after a failed confirmation gives the plan and statistics of a walk that
+    /// confirmed every merge at once.
+    #[test]
+    fn a_failed_confirmation_walks_the_layer_again_to_the_same_result() {
+        let layout = Layout::new(&[3, 3, 4, 3]).unwrap();
+        let start = FactoredBelief::uniform(layout.clone());
+        let steps = [
+            [
+                vec![0.7, 0.2, 0.1],
+                vec![0.2, 0.5, 0.3],
+                vec![0.1, 0.1, 0.4, 0.4],
+                vec![0.3, 0.3, 0.4],
+            ],
+            [
+                vec![0.9, 0.1, 0.0],
+                vec![0.2, 0.5, 0.3],
+                vec![0.0, 0.2, 0.4, 0.4],
+                vec![0.6, 0.3, 0.1],
+            ],
+            [
+                vec![1.0, 0.0, 0.0],
+                vec![0.1, 0.8, 0.1],
+                vec![0.0, 0.0, 0.5, 0.5],
+                vec![0.6, 0.3, 0.1],
+            ],
+            [
+                vec![1.0, 0.0, 0.0],
+                vec![0.0, 1.0, 0.0],
+                vec![0.0, 0.0, 0.0, 1.0],
+                vec![0.8, 0.2, 0.0],
+            ],
+        ];
+        let trajectory: Vec<FactoredBelief> = steps
+            .iter()
+            .map(|f| FactoredBelief::from_factors(f, "agent").unwrap())
+            .collect();
+        let w: Vec<Vec<f64>> = [3, 3, 4, 3]
+            .iter()
+            .map(|&n| (0..n).map(|v| [1.0, 5.0, 10.0][v % 3]).collect())
+            .collect();
+        let params = ScoreParams {
+            threshold: 0.1,
+            ..ScoreParams::default()
+        };
+        let score = EntropyScore::new(Weights::new(&w, None).unwrap(), params).unwrap();
+        let infos = InfoSpace::is_and_is_not(
+            &layout,
+            |k| (0..layout.size(k)).collect(),
+            |is, k, v| format!("{is}{k}{v}"),
+        )
+        .unwrap();
+        let forward = SymmetricNoise::new(0.0).unwrap();
+        let problem = PlanProblem {
+            forward: &forward,
+            score: &score,
+            start: &start,
+            trajectory: &trajectory,
+            infos: &infos,
+            previous_given: false,
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let mode = PlanMode::Pruned { beam_width: 300 };
+        let trusted = pool
+            .install(|| InfoPlanner::new(mode).plan(&problem))
+            .unwrap();
+        DOUBT.store(true, Ordering::Relaxed);
+        let doubted = pool.install(|| InfoPlanner::new(mode).plan(&problem));
+        DOUBT.store(false, Ordering::Relaxed);
+        let doubted = doubted.unwrap();
+        assert!(
+            REWALKS.load(Ordering::Relaxed) > 0,
+            "no layer reached the pool"
+        );
+        assert!(trusted.stats.merged > 0);
+        assert_eq!(doubted.infos, trusted.infos);
+        assert_eq!(doubted.score.to_bits(), trusted.score.to_bits());
+        let counts = |p: &InfoPlan| (p.stats.nodes, p.stats.edges, p.stats.merged, p.stats.pruned);
+        assert_eq!(counts(&doubted), counts(&trusted));
+    }
 }
