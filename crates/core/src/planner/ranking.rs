@@ -53,7 +53,14 @@ impl Ranking {
         self.marginals.extend_from_slice(&self.parent_marginals);
         self.changed.clear();
         for (k, of_factor) in factor_infos.iter().enumerate() {
-            if agent.factor(k) == previous.factor(k) {
+            // Bit for bit, so that even a 0.0 turned −0.0 is recomputed as a fresh
+            // computation would.
+            let same = agent
+                .factor(k)
+                .iter()
+                .zip(previous.factor(k))
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+            if same {
                 continue;
             }
             for &j in of_factor {
