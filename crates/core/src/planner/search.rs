@@ -539,11 +539,16 @@ impl InfoPlanner {
             }
             scratch.compare = compare;
         };
-        let chunks: Vec<_> = self.assumed.chunks(CONFIRM_CHUNK).collect();
         let scratch = self.scratch.get_or_insert_with(|| Scratch::new(layout));
-        warm.begin();
-        share_groups(chunks, scratch, &self.helper_scratch, layout, &confirm);
-        warm.bridge();
+        if self.assumed.len() <= CONFIRM_CHUNK {
+            // A handful of pairs costs less here than waking the other threads for them.
+            confirm(scratch, 0, &self.assumed);
+        } else {
+            let chunks: Vec<_> = self.assumed.chunks(CONFIRM_CHUNK).collect();
+            warm.begin();
+            share_groups(chunks, scratch, &self.helper_scratch, layout, &confirm);
+            warm.bridge();
+        }
         !differ.load(Ordering::Relaxed)
     }
 
