@@ -94,8 +94,13 @@ pub(crate) struct DedupContext<'a> {
 
 impl Shard {
     /// Deduplicates shard `s` of every group's candidates in the global order; `compare` is
-    /// scratch of twice the belief width.
-    pub(crate) fn dedup(&mut self, s: usize, ctx: &DedupContext<'_>, compare: &mut [f64]) {
+    /// two belief-wide buffers.
+    pub(crate) fn dedup(
+        &mut self,
+        s: usize,
+        ctx: &DedupContext<'_>,
+        (a, b): (&mut [f64], &mut [f64]),
+    ) {
         self.entries.clear();
         for group in ctx.groups {
             self.entries.extend_from_slice(group.shard(s));
@@ -104,7 +109,6 @@ impl Shard {
         self.survivors.clear();
         self.seen.clear();
         self.merged = 0;
-        let (a, b) = compare.split_at_mut(compare.len() / 2);
         for e in &self.entries {
             let (_, node, rank) = key_parts(e.key);
             let key = match rank {
@@ -114,13 +118,13 @@ impl Shard {
             let given = ctx.history && key != NULL_KEY;
             let origin = (node, key);
             let duplicate = match self.seen.get(&(e.hash, given)) {
-                Some(&n) => {
-                    ctx.builder
-                        .same_child(origin, self.survivors[n as usize].origin, a, b)
-                        || self.survivors.iter().any(|m| {
-                            m.given == given && ctx.builder.same_child(origin, m.origin, a, b)
-                        })
-                }
+                Some(&n) => ctx.builder.merges(
+                    origin,
+                    self.survivors[n as usize].origin,
+                    self.survivors.iter().map(|m| (m.origin, m.given)),
+                    given,
+                    (&mut *a, &mut *b),
+                ),
                 None => false,
             };
             if duplicate {

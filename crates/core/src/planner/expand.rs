@@ -102,6 +102,12 @@ impl Scratch {
         &self.forwarded
     }
 
+    /// Two belief-wide buffers for merge checks.
+    pub(crate) fn compare_halves(&mut self, width: usize) -> (&mut [f64], &mut [f64]) {
+        self.compare.resize(2 * width, 0.0);
+        self.compare.split_at_mut(width)
+    }
+
     /// The number of factors it was sized for.
     pub(crate) fn factors(&self) -> usize {
         self.factor_entropy.len()

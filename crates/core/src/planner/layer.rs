@@ -160,6 +160,24 @@ impl NodeBuilder<'_> {
         same_values(&px[start..], &py[start..])
     }
 
+    /// Whether the child through `origin` merges into a kept node: the one its hash and
+    /// history bit found (`found`), or, when that is a hash collision, any kept node with the
+    /// same history bit (`kept` lists every kept node's edge and bit). The one rule both the
+    /// serial walk and exact mode's shards follow, so their results agree.
+    pub fn merges(
+        &self,
+        origin: (u32, u32),
+        found: (u32, u32),
+        kept: impl IntoIterator<Item = ((u32, u32), bool)>,
+        given: bool,
+        (a, b): (&mut [f64], &mut [f64]),
+    ) -> bool {
+        self.same_child(origin, found, a, b)
+            || kept
+                .into_iter()
+                .any(|(edge, bit)| bit == given && self.same_child(origin, edge, a, b))
+    }
+
     /// The child's belief, factor entropies and weighted entropy.
     pub fn build(&self, origin: (u32, u32), belief: &mut [f64], entropies: &mut [f64]) -> f64 {
         let changed = self.build_belief(origin, belief);
@@ -226,12 +244,9 @@ pub(crate) fn child_hash_of(
     }
     let j = key as usize - 1;
     let k = infos.get(j).factor;
-    let factor = &forwarded[layout.range(k)];
-    buf.resize(factor.len(), 0.0);
-    jeffrey_into(factor, infos.mask(j), marginals[j], buf);
-    forwarded_hash
-        .wrapping_sub(factor_hash(k, factor))
-        .wrapping_add(factor_hash(k, buf))
+    buf.clear();
+    buf.extend_from_slice(&forwarded[layout.range(k)]);
+    swap_factor_hash(forwarded_hash, k, buf, infos.mask(j), marginals[j])
 }
 
 /// `a == b` on every value (so 0.0 equals −0.0), compared eight at a time without an early

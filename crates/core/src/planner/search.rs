@@ -410,10 +410,7 @@ impl InfoPlanner {
                         builder: &builder,
                     };
                     let run_shard = |scratch: &mut Scratch, s: usize, shard: &mut Shard| {
-                        let mut compare = std::mem::take(&mut scratch.compare);
-                        compare.resize(2 * width, 0.0);
-                        shard.dedup(s, &dedup, &mut compare);
-                        scratch.compare = compare;
+                        shard.dedup(s, &dedup, scratch.compare_halves(width));
                     };
                     let shards: Vec<&mut Shard> = self.shards.iter_mut().collect();
                     share_groups(shards, scratch, &self.helper_scratch, &layout, &run_shard);
@@ -531,13 +528,10 @@ impl InfoPlanner {
         let differ = AtomicBool::new(false);
         let width = layout.len();
         let confirm = |scratch: &mut Scratch, _: usize, pairs: &[AssumedMerge]| {
-            let mut compare = std::mem::take(&mut scratch.compare);
-            compare.resize(2 * width, 0.0);
-            let (a, b) = compare.split_at_mut(width);
+            let (a, b) = scratch.compare_halves(width);
             if pairs.iter().any(|&(x, y)| !builder.same_child(x, y, a, b)) {
                 differ.store(true, Ordering::Relaxed);
             }
-            scratch.compare = compare;
         };
         let scratch = self.scratch.get_or_insert_with(|| Scratch::new(layout));
         if self.assumed.len() <= CONFIRM_CHUNK {
@@ -648,14 +642,13 @@ impl InfoPlanner {
                     self.assumed.push(((c.node, c.key), back[n as usize]));
                     true
                 }
-                Some(&n) => {
-                    let origin = (c.node, c.key);
-                    builder.same_child(origin, back[n as usize], child, other)
-                        || (0..self.next.len()).any(|m| {
-                            self.next.given[m] == c.given
-                                && builder.same_child(origin, back[m], child, other)
-                        })
-                }
+                Some(&n) => builder.merges(
+                    (c.node, c.key),
+                    back[n as usize],
+                    back.iter().copied().zip(self.next.given.iter().copied()),
+                    c.given,
+                    (&mut *child, &mut *other),
+                ),
                 None => false,
             };
             if duplicate {
