@@ -29,6 +29,7 @@ mod layer;
 mod order;
 mod ranking;
 mod search;
+mod walk;
 
 pub use brute::brute_force;
 pub use search::InfoPlanner;

@@ -11,6 +11,7 @@
 use super::dedup::ShardedList;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
+use std::collections::binary_heap::PeekMut;
 
 /// Ascending for `f64::total_cmp` descending.
 #[inline]
@@ -180,7 +181,8 @@ impl Merger {
     /// The next candidate in the global order, or `None` when all have been yielded.
     pub(crate) fn pop(&mut self, groups: &mut [GroupOrder]) -> Option<Picked> {
         let phase = self.phase?;
-        let Reverse((key, g)) = self.heap.pop()?;
+        let mut top = self.heap.peek_mut()?;
+        let Reverse((key, g)) = *top;
         let group = &mut groups[g as usize];
         let at = self.positions[g as usize];
         self.positions[g as usize] = at + 1;
@@ -188,8 +190,11 @@ impl Merger {
             Phase::Priority => advance(&mut group.by_priority, at),
             Phase::Total => advance(&mut group.by_total, at),
         };
-        if let Some(next) = next {
-            self.heap.push(Reverse((next, g)));
+        // The group's next entry replaces its last in place: one sift instead of a pop and
+        // a push.
+        match next {
+            Some(next) => *top = Reverse((next, g)),
+            None => drop(PeekMut::pop(top)),
         }
         let (_, node, rank) = key_parts(key);
         Some(Picked { node, rank, total })

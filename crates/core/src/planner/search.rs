@@ -1,18 +1,16 @@
 //! The layer-by-layer longest-path search over the DAG of human beliefs.
 
-use super::dedup::{
-    DedupContext, Folding, HashedEntry, Numbering, SHARDS, SeenMap, Shard, split_numbering,
-};
+use super::dedup::{DedupContext, HashedEntry, Numbering, SHARDS, Shard, split_numbering};
 use super::expand::{Candidate, LayerContext, NULL_KEY, Scratch, expand_node};
 use super::layer::{GroupWork, Layer, NodeBuilder, belief_hash, child_hash_of, factor_entropy};
-use super::order::{GroupOrder, Merger, Phase, Picked, order_key};
+use super::order::{GroupOrder, order_key};
 use super::ranking::Ranking;
+use super::walk::{AssumedMerges, Walk, WalkBuffers, WalkInput, walk_layer};
 use super::{InfoPlan, PlanMode, PlanProblem, PlanStats};
 use crate::belief::Layout;
 use crate::error::{CoreError, Result};
 use crate::score::EntropyScore;
-use std::collections::{HashSet, VecDeque};
-use std::hash::BuildHasherDefault;
+use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
@@ -45,24 +43,17 @@ pub struct InfoPlanner {
     current: Layer,
     next: Layer,
     counts: Vec<(usize, u64, u64)>,
-    /// The candidates the walk took by priority, as (node, rank).
-    visited: VisitedSet,
     /// Per group of nodes, its candidates in order.
     groups: Vec<GroupOrder>,
-    merger: Merger,
+    walker: WalkBuffers,
     /// τ_{B_A} marginals and ranks of this layer, and the marginals of the one before
     /// (whose edges built this one).
     ranking: Ranking,
-    /// Two beliefs built to confirm a merge, and one factor's scratch for child hashes.
-    compare: Vec<f64>,
-    factor_buf: Vec<f64>,
-    /// The merge map of a layer, reused from layer to layer.
-    seen: SeenMap,
     scratch: Option<Scratch>,
     /// Exact mode on several threads: the shards of a layer's merge.
     shards: Vec<Shard>,
-    /// Merges a walk assumed from equal hashes.
-    assumed: Vec<AssumedMerge>,
+    /// Merges a walk assumed from equal hashes, on their way to be confirmed.
+    assumed: AssumedMerges,
     /// Scratch for the pool's other threads, kept from layer to layer.
     helper_scratch: Mutex<Vec<Scratch>>,
     settled_skip: bool,
@@ -77,17 +68,13 @@ impl InfoPlanner {
             layers_back: Vec::new(),
             current: Layer::default(),
             next: Layer::default(),
-            visited: VisitedSet::default(),
             counts: Vec::new(),
             groups: Vec::new(),
-            merger: Merger::default(),
+            walker: WalkBuffers::default(),
             ranking: Ranking::default(),
-            compare: Vec::new(),
-            factor_buf: Vec::new(),
-            seen: SeenMap::default(),
             scratch: None,
             shards: Vec::new(),
-            assumed: Vec::new(),
+            assumed: AssumedMerges::default(),
             helper_scratch: Mutex::new(Vec::new()),
             settled_skip: true,
             penalized_skip: false,
@@ -483,6 +470,7 @@ impl InfoPlanner {
     /// and keeps at most `walk.limit` (an error in exact mode, a cut in pruned mode). Children
     /// are not built here: a child's hash comes from its parent's and the one factor its
     /// information changes, and the next layer builds the kept children's beliefs in parallel.
+    /// On several threads another thread confirms the merges the walk assumes, as it goes.
     fn select(
         &mut self,
         layout: &Layout,
@@ -492,180 +480,84 @@ impl InfoPlanner {
         stats: &mut PlanStats,
         warm: Option<&WarmPool>,
     ) -> Result<Vec<(u32, u32)>> {
+        let builder = NodeBuilder {
+            layout,
+            forward: problem.forward,
+            infos: problem.infos,
+            entropy_form: None,
+            parents: &self.current,
+            parent_marginals: &self.ranking.marginals,
+        };
+        let input = WalkInput {
+            builder: &builder,
+            rank_order: &self.ranking.rank_order,
+            history: problem.score.uses_history(),
+            walk,
+            candidates_total,
+            t,
+        };
         let before = *stats;
         if let Some(warm) = warm {
-            let back =
-                self.walk_layer(layout, problem, walk, (candidates_total, t), stats, true)?;
-            if self.confirm_merges(layout, problem, warm) && !doubting_merges() {
+            self.assumed.open(candidates_total);
+            let assumed = &self.assumed;
+            let walked = Mutex::new(None);
+            let width = layout.len();
+            let jobs = vec![
+                SelectJob::Walk {
+                    buffers: &mut self.walker,
+                    groups: &mut self.groups,
+                    next: &mut self.next,
+                    stats: &mut *stats,
+                },
+                SelectJob::Confirm,
+            ];
+            let run = |scratch: &mut Scratch, _: usize, job: SelectJob<'_>| match job {
+                SelectJob::Walk {
+                    buffers,
+                    groups,
+                    next,
+                    stats,
+                } => {
+                    let _closer = assumed.closer();
+                    let back = walk_layer(buffers, groups, next, &input, stats, Some(assumed));
+                    *walked.lock().unwrap_or_else(|e| e.into_inner()) = Some(back);
+                }
+                SelectJob::Confirm => assumed.confirm(&builder, scratch.compare_halves(width)),
+            };
+            let scratch = self.scratch.get_or_insert_with(|| Scratch::new(layout));
+            warm.begin();
+            share_groups(jobs, scratch, &self.helper_scratch, layout, &run);
+            warm.bridge();
+            let walked = walked.into_inner().unwrap_or_else(|e| e.into_inner());
+            let back = walked.expect("the walk job always runs")?;
+            if assumed.all_same() && !doubting_merges() {
                 return Ok(back);
             }
             // Two different children with equal hashes (about one in 2^64): walk again,
             // confirming each merge before the next step.
             *stats = before;
         }
-        self.walk_layer(layout, problem, walk, (candidates_total, t), stats, false)
+        walk_layer(
+            &mut self.walker,
+            &mut self.groups,
+            &mut self.next,
+            &input,
+            stats,
+            None,
+        )
     }
+}
 
-    /// Confirms, on every thread, that each merge the walk assumed from equal hashes joins
-    /// bit-identical children.
-    fn confirm_merges(
-        &mut self,
-        layout: &Layout,
-        problem: &PlanProblem<'_>,
-        warm: &WarmPool,
-    ) -> bool {
-        if self.assumed.is_empty() {
-            return true;
-        }
-        let builder = NodeBuilder {
-            layout,
-            forward: problem.forward,
-            infos: problem.infos,
-            entropy_form: None,
-            parents: &self.current,
-            parent_marginals: &self.ranking.marginals,
-        };
-        let differ = AtomicBool::new(false);
-        let width = layout.len();
-        let confirm = |scratch: &mut Scratch, _: usize, pairs: &[AssumedMerge]| {
-            let (a, b) = scratch.compare_halves(width);
-            if pairs.iter().any(|&(x, y)| !builder.same_child(x, y, a, b)) {
-                differ.store(true, Ordering::Relaxed);
-            }
-        };
-        let scratch = self.scratch.get_or_insert_with(|| Scratch::new(layout));
-        if self.assumed.len() <= CONFIRM_CHUNK {
-            // A handful of pairs costs less here than waking the other threads for them.
-            confirm(scratch, 0, &self.assumed);
-        } else {
-            let chunks: Vec<_> = self.assumed.chunks(CONFIRM_CHUNK).collect();
-            warm.begin();
-            share_groups(chunks, scratch, &self.helper_scratch, layout, &confirm);
-            warm.bridge();
-        }
-        !differ.load(Ordering::Relaxed)
-    }
-
-    /// One walk over a layer's candidates. With `assume` set, a candidate whose hash and
-    /// history bit equal a kept node's is taken as merged into it and the pair recorded for
-    /// [`Self::confirm_merges`]; otherwise every merge is confirmed as it is made.
-    fn walk_layer(
-        &mut self,
-        layout: &Layout,
-        problem: &PlanProblem<'_>,
-        walk: Walk,
-        (candidates_total, t): (u64, usize),
-        stats: &mut PlanStats,
-        assume: bool,
-    ) -> Result<Vec<(u32, u32)>> {
-        let Walk {
-            limit,
-            exact,
-            by_estimate,
-        } = walk;
-        let width = layout.len();
-        self.next.clear_nodes();
-        let mut back: Vec<(u32, u32)> = Vec::new();
-        let mut seen = std::mem::take(&mut self.seen);
-        seen.clear();
-        // With a history-based score, half the beam is reserved for each history bit, so
-        // nodes that may give information next step without the repeat penalty survive.
-        let per_bit = if exact || !problem.score.uses_history() {
-            limit
-        } else {
-            limit.div_ceil(2)
-        };
-        let mut kept_by_bit = [0usize; 2];
-        let mut switched = by_estimate == limit;
-        let two_phase = !switched;
-        let history = problem.score.uses_history();
-        self.visited.clear();
-        self.merger.start(&self.groups, Phase::Priority);
-        let mut visited = 0u64;
-        let builder = NodeBuilder {
-            layout,
-            forward: problem.forward,
-            infos: problem.infos,
-            entropy_form: None,
-            parents: &self.current,
-            parent_marginals: &self.ranking.marginals,
-        };
-        self.compare.resize(2 * width, 0.0);
-        let (child, other) = self.compare.split_at_mut(width);
-        self.assumed.clear();
-        loop {
-            if !switched && self.next.len() == by_estimate {
-                self.merger.start(&self.groups, Phase::Total);
-                switched = true;
-            }
-            // The next candidate the walk has not taken yet (by path score alone, the walk
-            // meets again those it took by priority).
-            let picked = loop {
-                match self.merger.pop(&mut self.groups) {
-                    Some(p) if switched && two_phase && self.visited.contains(&pair(&p)) => {
-                        continue;
-                    }
-                    Some(p) => break Some(p),
-                    None => break None,
-                }
-            };
-            let Some(picked) = picked else { break };
-            if !switched {
-                self.visited.insert(pair(&picked));
-            }
-            let key = match picked.rank {
-                0 => NULL_KEY,
-                r => self.ranking.rank_order[r as usize - 1] + 1,
-            };
-            let c = Taken {
-                total: picked.total,
-                node: picked.node,
-                key,
-                given: history && key != NULL_KEY,
-            };
-            if kept_by_bit[c.given as usize] == per_bit && self.next.len() < limit {
-                visited += 1;
-                stats.pruned += 1;
-                continue;
-            }
-            if self.next.len() == limit {
-                if exact {
-                    return Err(CoreError::NodeLimit { limit, t });
-                }
-                stats.pruned += candidates_total - visited;
-                break;
-            }
-            visited += 1;
-            let hash = builder.child_hash(c.node, c.key, &mut self.factor_buf);
-            let duplicate = match seen.get(&(hash, c.given)) {
-                Some(&n) if assume => {
-                    self.assumed.push(((c.node, c.key), back[n as usize]));
-                    true
-                }
-                Some(&n) => builder.merges(
-                    (c.node, c.key),
-                    back[n as usize],
-                    back.iter().copied().zip(self.next.given.iter().copied()),
-                    c.given,
-                    (&mut *child, &mut *other),
-                ),
-                None => false,
-            };
-            if duplicate {
-                stats.merged += 1;
-                continue;
-            }
-            seen.entry((hash, c.given))
-                .or_insert(self.next.len() as u32);
-            self.next.g.push(c.total);
-            self.next.given.push(c.given);
-            back.push((c.node, c.key));
-            kept_by_bit[c.given as usize] += 1;
-            stats.nodes += 1;
-        }
-        self.seen = seen;
-        Ok(back)
-    }
+/// The two jobs of a walk on several threads: the walk itself, and confirming the merges it
+/// assumes while it goes.
+enum SelectJob<'a> {
+    Walk {
+        buffers: &'a mut WalkBuffers,
+        groups: &'a mut [GroupOrder],
+        next: &'a mut Layer,
+        stats: &'a mut PlanStats,
+    },
+    Confirm,
 }
 
 /// The threads a parallel section runs on: this one's scratch, the pool's others' spare
@@ -702,13 +594,6 @@ fn number_survivors(
     stats.merged += shards.iter().map(|s| s.merged).sum::<u64>();
     Ok(back)
 }
-
-/// A candidate's node and rank, which identify it within its layer.
-fn pair(p: &Picked) -> u64 {
-    ((p.node as u64) << 32) | p.rank as u64
-}
-
-type VisitedSet = HashSet<u64, BuildHasherDefault<Folding>>;
 
 /// Keeps the pool's other threads awake from the end of one parallel section of a plan to
 /// the start of the next: a sleeping rayon worker takes tens of microseconds to wake on a
@@ -825,7 +710,7 @@ fn share_groups<W: Send>(
 
 /// One step of a spin-wait: a CPU pause, and every so often a yield to the OS, so that a
 /// thread spinning on an oversubscribed machine lets the one it waits for run.
-fn pause(spins: &mut u32) {
+pub(super) fn pause(spins: &mut u32) {
     *spins = spins.wrapping_add(1);
     if spins.is_multiple_of(128) {
         std::thread::yield_now();
@@ -842,34 +727,10 @@ impl Drop for Finished<'_> {
     }
 }
 
-/// The edge the walk takes: its parent, information key, history bit and path score.
-#[derive(Clone, Copy)]
-struct Taken {
-    node: u32,
-    key: u32,
-    given: bool,
-    total: f64,
-}
-
-/// How one layer's walk keeps nodes.
-#[derive(Clone, Copy)]
-struct Walk {
-    limit: usize,
-    exact: bool,
-    /// How many nodes go by the priority key before the rest go by path score alone.
-    by_estimate: usize,
-}
-
 /// A layer's nodes are split into at most this many groups, each built, expanded and
 /// ordered as one task; the grouping depends on the layer's size only, never on the thread
 /// count.
 const GROUPS: usize = 64;
-
-/// A merge the walk assumed from equal hashes: the candidate's edge and the kept node's.
-type AssumedMerge = ((u32, u32), (u32, u32));
-
-/// Merges assumed from equal hashes are confirmed in chunks of this many.
-const CONFIRM_CHUNK: usize = 64;
 
 /// Below this many candidates in a layer, expansion stays on the calling thread.
 const PARALLEL_MIN_CANDIDATES: usize = 4096;

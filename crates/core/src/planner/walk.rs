@@ -1,0 +1,364 @@
+//! The beam walk, the serial step of a pruned layer: it takes the layer's candidates in the
+//! documented order, merges children with identical beliefs and keeps at most the beam.
+//!
+//! On several threads the walk assumes that a child whose hash and history bit equal a kept
+//! node's merges into it, and hands the pair to [`AssumedMerges`]; another thread confirms
+//! the pairs value by value while the walk goes on. A pair that differs (a 64-bit hash
+//! collision) sends the layer back to a walk that confirms each merge as it is made, so the
+//! result never depends on the assumption.
+
+use super::PlanStats;
+use super::dedup::{Folding, SeenMap};
+use super::expand::NULL_KEY;
+use super::layer::{Layer, NodeBuilder};
+use super::order::{GroupOrder, Merger, Phase, Picked};
+use crate::error::{CoreError, Result};
+use std::collections::HashSet;
+use std::hash::BuildHasherDefault;
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+
+/// How one layer's walk keeps nodes.
+#[derive(Clone, Copy)]
+pub(super) struct Walk {
+    pub limit: usize,
+    pub exact: bool,
+    /// How many nodes go by the priority key before the rest go by path score alone.
+    pub by_estimate: usize,
+}
+
+/// What a walk reads: the builder of the layer's children, the rank order (rank − 1 →
+/// information index), whether the score keeps a history bit, and the layer's size.
+pub(super) struct WalkInput<'a> {
+    pub builder: &'a NodeBuilder<'a>,
+    pub rank_order: &'a [u32],
+    pub history: bool,
+    pub walk: Walk,
+    pub candidates_total: u64,
+    pub t: usize,
+}
+
+/// The walk's own buffers, reused from layer to layer.
+#[derive(Default)]
+pub(super) struct WalkBuffers {
+    /// The candidates the walk took by priority, as (node, rank).
+    visited: VisitedSet,
+    merger: Merger,
+    /// Two beliefs built to confirm a merge, and one factor's scratch for child hashes.
+    compare: Vec<f64>,
+    factor_buf: Vec<f64>,
+    /// The merge map of a layer.
+    seen: SeenMap,
+}
+
+type VisitedSet = HashSet<u64, BuildHasherDefault<Folding>>;
+
+/// The edge the walk takes: its parent, information key, history bit and path score.
+#[derive(Clone, Copy)]
+struct Taken {
+    node: u32,
+    key: u32,
+    given: bool,
+    total: f64,
+}
+
+/// A candidate's node and rank, which identify it within its layer.
+fn pair(p: &Picked) -> u64 {
+    ((p.node as u64) << 32) | p.rank as u64
+}
+
+/// One walk over a layer's candidates into `next` (its path scores and history bits), which
+/// returns each kept node's edge. With `assumed` given, a candidate whose hash and history
+/// bit equal a kept node's is taken as merged into it and the pair handed over; otherwise
+/// (and when `assumed` is full) every merge is confirmed as it is made.
+pub(super) fn walk_layer(
+    buffers: &mut WalkBuffers,
+    groups: &mut [GroupOrder],
+    next: &mut Layer,
+    input: &WalkInput<'_>,
+    stats: &mut PlanStats,
+    assumed: Option<&AssumedMerges>,
+) -> Result<Vec<(u32, u32)>> {
+    let Walk {
+        limit,
+        exact,
+        by_estimate,
+    } = input.walk;
+    let (history, t) = (input.history, input.t);
+    let builder = input.builder;
+    let width = builder.layout.len();
+    next.clear_nodes();
+    let mut back: Vec<(u32, u32)> = Vec::new();
+    let WalkBuffers {
+        visited,
+        merger,
+        compare,
+        factor_buf,
+        seen,
+    } = buffers;
+    seen.clear();
+    // With a history-based score, half the beam is reserved for each history bit, so
+    // nodes that may give information next step without the repeat penalty survive.
+    let per_bit = if exact || !history {
+        limit
+    } else {
+        limit.div_ceil(2)
+    };
+    let mut kept_by_bit = [0usize; 2];
+    let mut switched = by_estimate == limit;
+    let two_phase = !switched;
+    visited.clear();
+    merger.start(groups, Phase::Priority);
+    let mut taken = 0u64;
+    let mut handed = 0usize;
+    compare.resize(2 * width, 0.0);
+    let (child, other) = compare.split_at_mut(width);
+    loop {
+        if !switched && next.len() == by_estimate {
+            merger.start(groups, Phase::Total);
+            switched = true;
+        }
+        // The next candidate the walk has not taken yet (by path score alone, the walk
+        // meets again those it took by priority).
+        let picked = loop {
+            match merger.pop(groups) {
+                Some(p) if switched && two_phase && visited.contains(&pair(&p)) => continue,
+                Some(p) => break Some(p),
+                None => break None,
+            }
+        };
+        let Some(picked) = picked else { break };
+        if !switched {
+            visited.insert(pair(&picked));
+        }
+        let key = match picked.rank {
+            0 => NULL_KEY,
+            r => input.rank_order[r as usize - 1] + 1,
+        };
+        let c = Taken {
+            total: picked.total,
+            node: picked.node,
+            key,
+            given: history && key != NULL_KEY,
+        };
+        if kept_by_bit[c.given as usize] == per_bit && next.len() < limit {
+            taken += 1;
+            stats.pruned += 1;
+            continue;
+        }
+        if next.len() == limit {
+            if exact {
+                return Err(CoreError::NodeLimit { limit, t });
+            }
+            stats.pruned += input.candidates_total - taken;
+            break;
+        }
+        taken += 1;
+        let hash = builder.child_hash(c.node, c.key, factor_buf);
+        let duplicate = match seen.get(&(hash, c.given)) {
+            Some(&n)
+                if assumed.is_some_and(|a| a.put(handed, (c.node, c.key), back[n as usize])) =>
+            {
+                handed += 1;
+                if handed.is_multiple_of(PUBLISH_EVERY) {
+                    assumed.inspect(|a| a.publish(handed));
+                }
+                true
+            }
+            Some(&n) => builder.merges(
+                (c.node, c.key),
+                back[n as usize],
+                back.iter().copied().zip(next.given.iter().copied()),
+                c.given,
+                (&mut *child, &mut *other),
+            ),
+            None => false,
+        };
+        if duplicate {
+            stats.merged += 1;
+            continue;
+        }
+        seen.entry((hash, c.given)).or_insert(next.len() as u32);
+        next.g.push(c.total);
+        next.given.push(c.given);
+        back.push((c.node, c.key));
+        kept_by_bit[c.given as usize] += 1;
+        stats.nodes += 1;
+    }
+    if let Some(a) = assumed {
+        a.publish(handed);
+    }
+    Ok(back)
+}
+
+/// Assumed merges are published to the confirming thread this many at a time: publishing
+/// each would move the counter's cache line between the two threads at every merge.
+const PUBLISH_EVERY: usize = 16;
+
+/// At most this many merges of one walk are assumed; the walk confirms any after them itself.
+const MAX_ASSUMED: usize = 1 << 16;
+
+/// The merges one walk assumed from equal hashes, handed from the walk to the thread that
+/// confirms them as they come: each is the candidate's edge and the kept node's.
+#[derive(Default)]
+pub(super) struct AssumedMerges {
+    /// Two words a merge: each edge packed as parent << 32 | key.
+    pairs: Vec<AtomicU64>,
+    published: AtomicUsize,
+    closed: AtomicBool,
+    differ: AtomicBool,
+}
+
+/// Closes the merges when dropped, so that the confirming thread stops even if the walk
+/// returns early or panics.
+pub(super) struct Closer<'a>(&'a AssumedMerges);
+
+impl Drop for Closer<'_> {
+    fn drop(&mut self) {
+        self.0.closed.store(true, Ordering::Release);
+    }
+}
+
+fn pack((node, key): (u32, u32)) -> u64 {
+    ((node as u64) << 32) | key as u64
+}
+
+fn unpack(word: u64) -> (u32, u32) {
+    ((word >> 32) as u32, word as u32)
+}
+
+impl AssumedMerges {
+    /// Empties the merges for a walk over `candidates` candidates.
+    pub(super) fn open(&mut self, candidates: u64) {
+        let room = 2 * (candidates as usize).min(MAX_ASSUMED);
+        if self.pairs.len() < room {
+            self.pairs.resize_with(room, || AtomicU64::new(0));
+        }
+        *self.published.get_mut() = 0;
+        *self.closed.get_mut() = false;
+        *self.differ.get_mut() = false;
+    }
+
+    /// Closes the merges when the returned guard drops: no more will come.
+    pub(super) fn closer(&self) -> Closer<'_> {
+        Closer(self)
+    }
+
+    /// Writes assumed merge number `n` (the walk's count so far); `false` when there is no
+    /// room left (the walk then confirms the merge itself). Only the walk writes.
+    fn put(&self, n: usize, candidate: (u32, u32), kept: (u32, u32)) -> bool {
+        if 2 * n + 1 >= self.pairs.len() {
+            return false;
+        }
+        self.pairs[2 * n].store(pack(candidate), Ordering::Relaxed);
+        self.pairs[2 * n + 1].store(pack(kept), Ordering::Relaxed);
+        true
+    }
+
+    /// Makes the first `n` merges written visible to the confirming thread.
+    fn publish(&self, n: usize) {
+        self.published.store(n, Ordering::Release);
+    }
+
+    /// Confirms every merge as it comes, until the walk closes them: each must join
+    /// bit-identical children. `a` and `b` are scratch of the belief's width.
+    pub(super) fn confirm(&self, builder: &NodeBuilder<'_>, (a, b): (&mut [f64], &mut [f64])) {
+        let mut done = 0;
+        let mut spins = 0u32;
+        loop {
+            // `closed` first: once it is seen set, `published` is final.
+            let closed = self.closed.load(Ordering::Acquire);
+            let published = self.published.load(Ordering::Acquire);
+            while done < published {
+                let x = unpack(self.pairs[2 * done].load(Ordering::Relaxed));
+                let y = unpack(self.pairs[2 * done + 1].load(Ordering::Relaxed));
+                if !builder.same_child(x, y, a, b) {
+                    self.differ.store(true, Ordering::Relaxed);
+                }
+                done += 1;
+                spins = 0;
+            }
+            if closed {
+                return;
+            }
+            super::search::pause(&mut spins);
+        }
+    }
+
+    /// Whether every merge handed over joined identical children (once confirmed).
+    pub(super) fn all_same(&self) -> bool {
+        !self.differ.load(Ordering::Acquire)
+    }
+
+    /// How many merges were handed over.
+    #[cfg(test)]
+    pub(super) fn len(&self) -> usize {
+        self.published.load(Ordering::Acquire)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::belief::{FactoredBelief, Layout};
+    use crate::human::SymmetricNoise;
+    use crate::info::InfoSpace;
+
+    /// A thread confirming while merges are still being handed over sees every one of them:
+    /// it passes a run of equal children and flags the one pair that differs, wherever it
+    /// falls in the run.
+    #[test]
+    fn merges_confirmed_while_handed_over_flag_a_pair_that_differs() {
+        let layout = Layout::uniform(2, 2).unwrap();
+        let mut parents = Layer::default();
+        for p in [[0.5, 0.5, 0.25, 0.75], [0.5, 0.5, 0.5, 0.5]] {
+            let b = FactoredBelief::from_factors(&[p[0..2].to_vec(), p[2..4].to_vec()], "parent")
+                .unwrap();
+            parents.beliefs.extend_from_slice(b.as_flat());
+        }
+        let infos =
+            InfoSpace::is_and_is_not(&layout, |_| vec![0, 1], |is, k, v| format!("{is}{k}{v}"))
+                .unwrap();
+        let marginals = vec![0.3; infos.len()];
+        let forward = SymmetricNoise::new(0.0).unwrap();
+        let builder = NodeBuilder {
+            layout: &layout,
+            forward: &forward,
+            infos: &infos,
+            entropy_form: None,
+            parents: &parents,
+            parent_marginals: &marginals,
+        };
+        // Null out of parent 0 twice: the same child. Null out of 0 and out of 1: different.
+        let (same, differ) = (
+            ((0, NULL_KEY), (0, NULL_KEY)),
+            ((0, NULL_KEY), (1, NULL_KEY)),
+        );
+        let run = 2000;
+        for bad_at in [None, Some(0), Some(run / 2), Some(run - 1)] {
+            let mut merges = AssumedMerges::default();
+            merges.open(run as u64);
+            std::thread::scope(|s| {
+                s.spawn(|| {
+                    let _closer = merges.closer();
+                    for i in 0..run {
+                        let (x, y) = if bad_at == Some(i) { differ } else { same };
+                        assert!(merges.put(i, x, y));
+                        if i % 7 == 0 {
+                            merges.publish(i + 1);
+                        }
+                    }
+                    merges.publish(run);
+                });
+                let (mut a, mut b) = (vec![0.0; 4], vec![0.0; 4]);
+                merges.confirm(&builder, (&mut a, &mut b));
+            });
+            assert_eq!(merges.len(), run);
+            assert_eq!(merges.all_same(), bad_at.is_none(), "{bad_at:?}");
+        }
+        // Past its room a walk is told to confirm the merge itself.
+        let mut merges = AssumedMerges::default();
+        merges.open(1);
+        assert!(merges.put(0, same.0, same.1));
+        assert!(!merges.put(1, same.0, same.1));
+    }
+}
