@@ -91,6 +91,8 @@ impl Entry for u128 {
 pub(crate) struct GroupList<E> {
     pub list: Vec<E>,
     sorted: usize,
+    /// Scratch of [`move_best_to_front`].
+    best: BinaryHeap<u128>,
 }
 
 impl<E> Default for GroupList<E> {
@@ -98,6 +100,7 @@ impl<E> Default for GroupList<E> {
         Self {
             list: Vec::new(),
             sorted: 0,
+            best: BinaryHeap::new(),
         }
     }
 }
@@ -113,6 +116,11 @@ impl<E: Entry> GroupList<E> {
     fn extend(&mut self, more: Option<usize>) {
         let rest = &mut self.list[self.sorted..];
         match more {
+            Some(h) if rest.len() > h.saturating_mul(8) => {
+                move_best_to_front(rest, h, &mut self.best);
+                rest[..h].sort_unstable_by_key(Entry::key);
+                self.sorted += h;
+            }
             Some(h) if rest.len() > h.saturating_mul(2) => {
                 rest.select_nth_unstable_by_key(h, Entry::key);
                 rest[..h].sort_unstable_by_key(Entry::key);
@@ -124,6 +132,34 @@ impl<E: Entry> GroupList<E> {
             }
         }
     }
+}
+
+/// Moves the `h` entries with the lowest keys (keys are unique) to the front of `list`, in
+/// no particular order: one pass keeps the `h` lowest keys seen in a bounded max-heap, a
+/// second moves every entry at or below the highest of them forward. For `h` far below
+/// the list's length this costs about two compares an entry, a few times less than a
+/// quickselect, which moves entries on every partition.
+fn move_best_to_front<E: Entry>(list: &mut [E], h: usize, best: &mut BinaryHeap<u128>) {
+    best.clear();
+    for e in list.iter() {
+        let key = e.key();
+        if best.len() < h {
+            best.push(key);
+        } else if let Some(mut worst) = best.peek_mut()
+            && key < *worst
+        {
+            *worst = key;
+        }
+    }
+    let Some(&cut) = best.peek() else { return };
+    let mut front = 0;
+    for i in 0..list.len() {
+        if list[i].key() <= cut {
+            list.swap(front, i);
+            front += 1;
+        }
+    }
+    debug_assert_eq!(front, h);
 }
 
 /// Which key a walk goes by.
@@ -229,6 +265,32 @@ mod tests {
         }
         assert!(order_key(2.0, 9, 9) < order_key(1.0, 0, 0));
         assert!(order_key(1.0, 0, 5) < order_key(1.0, 1, 0));
+    }
+
+    /// The `h` lowest keys, found by the bounded heap, are exactly a full sort's first `h`.
+    #[test]
+    fn the_best_entries_move_to_the_front() {
+        let mut best = BinaryHeap::new();
+        for (n, h) in [
+            (1, 1),
+            (9, 1),
+            (100, 16),
+            (1000, 16),
+            (1000, 999),
+            (513, 64),
+        ] {
+            let mut list: Vec<u128> = (0..n as u128)
+                .map(|i| order_key(((i * 7919) % 613) as f64, i as u32, 0))
+                .collect();
+            let mut sorted = list.clone();
+            sorted.sort_unstable();
+            move_best_to_front(&mut list, h, &mut best);
+            let mut front = list[..h].to_vec();
+            front.sort_unstable();
+            assert_eq!(front, sorted[..h], "n {n} h {h}");
+            list.sort_unstable();
+            assert_eq!(list, sorted, "n {n} h {h}: entries lost");
+        }
     }
 
     #[test]
