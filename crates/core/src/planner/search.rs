@@ -52,8 +52,10 @@ pub struct InfoPlanner {
     scratch: Option<Scratch>,
     /// Exact mode on several threads: the shards of a layer's merge.
     shards: Vec<Shard>,
-    /// Merges a walk assumed from equal hashes, on their way to be confirmed.
+    /// Merges a walk assumed from equal hashes, on their way to be confirmed, and how many
+    /// the plan's last such walk assumed.
     assumed: AssumedMerges,
+    assumed_before: usize,
     /// Scratch for the pool's other threads, kept from layer to layer.
     helper_scratch: Mutex<Vec<Scratch>>,
     settled_skip: bool,
@@ -75,6 +77,7 @@ impl InfoPlanner {
             scratch: None,
             shards: Vec::new(),
             assumed: AssumedMerges::default(),
+            assumed_before: 0,
             helper_scratch: Mutex::new(Vec::new()),
             settled_skip: true,
             penalized_skip: false,
@@ -166,6 +169,7 @@ impl InfoPlanner {
             ..PlanStats::default()
         };
         self.layers_back.clear();
+        self.assumed_before = 0;
         self.current.clear();
         self.current
             .beliefs
@@ -525,11 +529,20 @@ impl InfoPlanner {
                 SelectJob::Confirm => assumed.confirm(&builder, scratch.compare_halves(width)),
             };
             let scratch = self.scratch.get_or_insert_with(|| Scratch::new(layout));
-            warm.begin();
-            share_groups(jobs, scratch, &self.helper_scratch, layout, &run);
-            warm.bridge();
+            if self.assumed_before > CONFIRM_INLINE_MAX {
+                warm.begin();
+                share_groups(jobs, scratch, &self.helper_scratch, layout, &run);
+                warm.bridge();
+            } else {
+                // The last walk assumed a handful of merges: confirming them here costs less
+                // than a parallel section for the walk and the confirmation.
+                for job in jobs {
+                    run(scratch, 0, job);
+                }
+            }
             let walked = walked.into_inner().unwrap_or_else(|e| e.into_inner());
             let back = walked.expect("the walk job always runs")?;
+            self.assumed_before = assumed.handed();
             if assumed.all_same() && !doubting_merges() {
                 return Ok(back);
             }
@@ -726,6 +739,10 @@ impl Drop for Finished<'_> {
         self.0.fetch_add(1, Ordering::Release);
     }
 }
+
+/// When the last walk assumed at most this many merges, the next walk's are confirmed on
+/// the calling thread after it, not by another thread while it runs.
+const CONFIRM_INLINE_MAX: usize = 64;
 
 /// A layer's nodes are split into at most this many groups, each built, expanded and
 /// ordered as one task; the grouping depends on the layer's size only, never on the thread

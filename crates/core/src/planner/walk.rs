@@ -290,8 +290,7 @@ impl AssumedMerges {
     }
 
     /// How many merges were handed over.
-    #[cfg(test)]
-    pub(super) fn len(&self) -> usize {
+    pub(super) fn handed(&self) -> usize {
         self.published.load(Ordering::Acquire)
     }
 }
@@ -352,7 +351,7 @@ mod tests {
                 let (mut a, mut b) = (vec![0.0; 4], vec![0.0; 4]);
                 merges.confirm(&builder, (&mut a, &mut b));
             });
-            assert_eq!(merges.len(), run);
+            assert_eq!(merges.handed(), run);
             assert_eq!(merges.all_same(), bad_at.is_none(), "{bad_at:?}");
         }
         // Past its room a walk is told to confirm the merge itself.
