@@ -11,7 +11,7 @@ use super::PlanStats;
 use super::dedup::{Folding, SeenMap};
 use super::expand::NULL_KEY;
 use super::layer::{Layer, NodeBuilder};
-use super::order::{GroupOrder, Merger, Phase, Picked};
+use super::order::{GroupOrder, Merger, Phase};
 use crate::error::{CoreError, Result};
 use std::collections::HashSet;
 use std::hash::BuildHasherDefault;
@@ -40,7 +40,7 @@ pub(super) struct WalkInput<'a> {
 /// The walk's own buffers, reused from layer to layer.
 #[derive(Default)]
 pub(super) struct WalkBuffers {
-    /// The candidates the walk took by priority, as (node, rank).
+    /// The candidates the walk took by priority, as (node, rank) packed.
     visited: VisitedSet,
     merger: Merger,
     /// Two beliefs built to confirm a merge, and one factor's scratch for child hashes.
@@ -59,11 +59,6 @@ struct Taken {
     key: u32,
     given: bool,
     total: f64,
-}
-
-/// A candidate's node and rank, which identify it within its layer.
-fn pair(p: &Picked) -> u64 {
-    ((p.node as u64) << 32) | p.rank as u64
 }
 
 /// One walk over a layer's candidates into `next` (its path scores and history bits), which
@@ -121,14 +116,16 @@ pub(super) fn walk_layer(
         // meets again those it took by priority).
         let picked = loop {
             match merger.pop(groups) {
-                Some(p) if switched && two_phase && visited.contains(&pair(&p)) => continue,
+                Some(p) if switched && two_phase && visited.contains(&pack((p.node, p.rank))) => {
+                    continue;
+                }
                 Some(p) => break Some(p),
                 None => break None,
             }
         };
         let Some(picked) = picked else { break };
         if !switched {
-            visited.insert(pair(&picked));
+            visited.insert(pack((picked.node, picked.rank)));
         }
         let key = match picked.rank {
             0 => NULL_KEY,
@@ -159,9 +156,6 @@ pub(super) fn walk_layer(
                 if assumed.is_some_and(|a| a.put(handed, (c.node, c.key), back[n as usize])) =>
             {
                 handed += 1;
-                if handed.is_multiple_of(PUBLISH_EVERY) {
-                    assumed.inspect(|a| a.publish(handed));
-                }
                 true
             }
             Some(&n) => builder.merges(
@@ -218,6 +212,7 @@ impl Drop for Closer<'_> {
     }
 }
 
+/// A (node, key) or (node, rank) pair as one word.
 fn pack((node, key): (u32, u32)) -> u64 {
     ((node as u64) << 32) | key as u64
 }
@@ -243,14 +238,18 @@ impl AssumedMerges {
         Closer(self)
     }
 
-    /// Writes assumed merge number `n` (the walk's count so far); `false` when there is no
-    /// room left (the walk then confirms the merge itself). Only the walk writes.
+    /// Writes assumed merge number `n` (the walk's count so far), publishing every
+    /// [`PUBLISH_EVERY`]; `false` when there is no room left (the walk then confirms the
+    /// merge itself). Only the walk writes.
     fn put(&self, n: usize, candidate: (u32, u32), kept: (u32, u32)) -> bool {
         if 2 * n + 1 >= self.pairs.len() {
             return false;
         }
         self.pairs[2 * n].store(pack(candidate), Ordering::Relaxed);
         self.pairs[2 * n + 1].store(pack(kept), Ordering::Relaxed);
+        if (n + 1).is_multiple_of(PUBLISH_EVERY) {
+            self.publish(n + 1);
+        }
         true
     }
 
