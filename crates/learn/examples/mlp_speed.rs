@@ -85,7 +85,22 @@ fn main() {
         black_box(&out);
     });
 
+    // The predictions themselves, so a speed change can be checked to keep them bit for bit.
+    let mut dense_out = vec![0.0; ROWS];
+    mlp.predict_batch(&x_pred, &mut dense_out, &mut scratch);
+    let mut trained = Mlp::new(WIDTH, &MlpConfig::default()).unwrap();
+    for _ in 0..20 {
+        trained.train_step(&x_train, &y_train);
+        trained.train_step(&edge_train, &y_train);
+    }
+    let mut trained_out = vec![0.0; ROWS];
+    trained.predict_batch(&edge_pred, &mut trained_out, &mut scratch);
+
     println!("infogive-learn MLP, f64, width {WIDTH}, hidden [100, 50], sigmoid");
+    println!(
+        "prediction digest {:016x}",
+        digest(dense_out.iter().chain(&out).chain(&trained_out))
+    );
     println!(
         "train step, batch {BATCH}, 1 thread:   median {:>9.1} µs",
         train * 1e6
@@ -117,4 +132,11 @@ fn edge_rows(dense: &[f64], rows: usize) -> Vec<f64> {
         x[at..at + 5].copy_from_slice(&dense[at..at + 5]);
     }
     x
+}
+
+/// FNV-1a over the bits of the values.
+fn digest<'a>(values: impl Iterator<Item = &'a f64>) -> u64 {
+    values.fold(0xcbf2_9ce4_8422_2325, |h, v| {
+        (h ^ v.to_bits()).wrapping_mul(0x0000_0100_0000_01b3)
+    })
 }

@@ -49,20 +49,28 @@ impl Activation {
     /// Replaces every pre-activation in `zs` by its activation.
     pub fn apply_in_place(self, zs: &mut [f64]) {
         match self {
-            Activation::Sigmoid => {
-                for z in zs {
-                    *z = 1.0 / (1.0 + exp_fast(-*z));
-                }
-            }
+            Activation::Sigmoid => sigmoid_in_place(zs),
             Activation::Tanh => {
                 for z in zs {
                     *z = z.tanh();
                 }
             }
-            Activation::Relu => {
-                for z in zs {
-                    *z = if *z > 0.0 { *z } else { 0.0 };
-                }
+            Activation::Relu => relu_in_place(zs),
+        }
+    }
+
+    /// Adds `bias` to every column of the column-major `zs` (`bias.len()` rows) and
+    /// applies the activation, in one pass: the same arithmetic, element by element, as
+    /// adding the bias and then calling [`Activation::apply_in_place`].
+    pub fn add_bias_and_apply(self, zs: &mut [f64], bias: &[f64]) {
+        match self {
+            Activation::Sigmoid => {
+                add_bias(zs, bias);
+                sigmoid_in_place(zs);
+            }
+            Activation::Tanh | Activation::Relu => {
+                add_bias(zs, bias);
+                self.apply_in_place(zs);
             }
         }
     }
@@ -73,11 +81,7 @@ impl Activation {
     pub fn backprop_in_place(self, delta: &mut [f64], a: &[f64]) {
         debug_assert_eq!(delta.len(), a.len());
         match self {
-            Activation::Sigmoid => {
-                for (d, &a) in delta.iter_mut().zip(a) {
-                    *d *= a * (1.0 - a);
-                }
-            }
+            Activation::Sigmoid => sigmoid_backprop(delta, a),
             Activation::Tanh => {
                 for (d, &a) in delta.iter_mut().zip(a) {
                     *d *= 1.0 - a * a;
@@ -89,6 +93,51 @@ impl Activation {
                 }
             }
         }
+    }
+}
+
+// The loops below are compiled once per SIMD level and picked at run time (multiversion):
+// the same IEEE operations element by element on every level (Rust never fuses a multiply
+// and an add), so results are identical to the bit whichever level runs; only the lane
+// count changes. `exp_fast` is inlined into each version.
+
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
+fn sigmoid_in_place(zs: &mut [f64]) {
+    for z in zs {
+        *z = 1.0 / (1.0 + exp_fast(-*z));
+    }
+}
+
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
+fn bias_sigmoid_in_place(zs: &mut [f64], bias: &[f64]) {
+    for col in zs.chunks_exact_mut(bias.len()) {
+        for (z, &b) in col.iter_mut().zip(bias) {
+            *z = 1.0 / (1.0 + exp_fast(-(*z + b)));
+        }
+    }
+}
+
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
+fn relu_in_place(zs: &mut [f64]) {
+    for z in zs {
+        *z = if *z > 0.0 { *z } else { 0.0 };
+    }
+}
+
+/// Adds `bias` to every column of the column-major `zs` (`bias.len()` rows).
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
+pub(crate) fn add_bias(zs: &mut [f64], bias: &[f64]) {
+    for col in zs.chunks_exact_mut(bias.len()) {
+        for (z, &b) in col.iter_mut().zip(bias) {
+            *z += b;
+        }
+    }
+}
+
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
+fn sigmoid_backprop(delta: &mut [f64], a: &[f64]) {
+    for (d, &a) in delta.iter_mut().zip(a) {
+        *d *= a * (1.0 - a);
     }
 }
 
@@ -199,6 +248,52 @@ mod tests {
                 let mut d = [1.0];
                 act.backprop_in_place(&mut d, &[act.apply(z)]);
                 assert!((d[0] - numeric).abs() < 1e-8, "{} at {z}", act.name());
+            }
+        }
+    }
+
+    #[test]
+    fn whole_slices_activate_as_single_values_do() {
+        // 1003 values: whole vectors of every width and a tail.
+        let zs: Vec<f64> = (0..1003)
+            .map(|k| ((k * 37) % 201) as f64 * 0.1 - 10.0)
+            .collect();
+        let bias: Vec<f64> = (0..17).map(|k| k as f64 * 0.05 - 0.4).collect();
+        let n = zs.len() / bias.len() * bias.len();
+        for act in [Activation::Sigmoid, Activation::Tanh, Activation::Relu] {
+            let mut a = zs.clone();
+            act.apply_in_place(&mut a);
+            for (&z, &ai) in zs.iter().zip(&a) {
+                assert_eq!(
+                    ai.to_bits(),
+                    act.apply(z).to_bits(),
+                    "{} at {z}",
+                    act.name()
+                );
+            }
+            let mut b = zs[..n].to_vec();
+            act.add_bias_and_apply(&mut b, &bias);
+            for (k, (&z, &bi)) in zs.iter().zip(&b).enumerate() {
+                let expected = act.apply(z + bias[k % bias.len()]);
+                assert_eq!(
+                    bi.to_bits(),
+                    expected.to_bits(),
+                    "{} biased at {k}",
+                    act.name()
+                );
+            }
+            let mut d = vec![1.5; zs.len()];
+            act.backprop_in_place(&mut d, &a);
+            let mut one = [1.5];
+            for (k, &dk) in d.iter().enumerate() {
+                one[0] = 1.5;
+                act.backprop_in_place(&mut one, &a[k..k + 1]);
+                assert_eq!(
+                    dk.to_bits(),
+                    one[0].to_bits(),
+                    "{} derivative at {k}",
+                    act.name()
+                );
             }
         }
     }

@@ -33,7 +33,7 @@
 //! network can predict from many threads, each with its own scratch; it runs in chunks of
 //! [`PREDICT_CHUNK`] rows so the scratch stays small and in cache.
 
-use crate::activation::Activation;
+use crate::activation::{Activation, add_bias};
 use crate::error::{LearnError, Result};
 use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, DVector, Dyn, MatrixView};
 use rand::{RngExt, SeedableRng};
@@ -151,37 +151,47 @@ pub struct Scratch {
     first: FirstLayerScratch,
 }
 
-/// The first layer's buffers: every row's non-zero features (found in one pass, reused by
-/// the weight gradient), and the dense rows of a chunk packed together for one `gemm`.
+/// The first layer's buffers: every sparse row's non-zero features (found in one pass,
+/// reused by the weight gradient), and the dense rows of a chunk packed together for one
+/// `gemm`.
 #[derive(Debug, Clone, Default)]
 struct FirstLayerScratch {
-    /// Row i's non-zero feature indices are `nonzero[starts[i]..starts[i + 1]]`.
+    /// Row i's non-zero feature indices are `nonzero[starts[i]..starts[i + 1]]` when it is
+    /// sparse; a dense row lists none (`sparse[i]` is false).
     nonzero: Vec<u32>,
     starts: Vec<usize>,
+    sparse: Vec<bool>,
+    /// Non-zero features in all rows, dense ones included.
+    total_nonzero: usize,
     dense_rows: Vec<usize>,
     inputs: Vec<f64>,
     outputs: Vec<f64>,
 }
 
 impl FirstLayerScratch {
-    /// Lists the non-zero features of the `n` rows of `x` (`cols` features each).
+    /// Counts the non-zero features of the `n` rows of `x` (`cols` features each) and lists
+    /// those of the sparse rows.
     fn index(&mut self, x: &[f64], n: usize, cols: usize) {
         self.nonzero.clear();
         self.starts.clear();
+        self.sparse.clear();
         self.starts.push(0);
+        self.total_nonzero = 0;
         for row in x[..n * cols].chunks_exact(cols) {
-            self.nonzero.extend(
-                row.iter()
-                    .enumerate()
-                    .filter(|(_, v)| **v != 0.0)
-                    .map(|(j, _)| j as u32),
-            );
+            let count = count_nonzero(row);
+            self.total_nonzero += count;
+            let sparse = is_sparse(count, cols);
+            if sparse {
+                push_nonzero_features(row, &mut self.nonzero);
+            }
+            self.sparse.push(sparse);
             self.starts.push(self.nonzero.len());
         }
     }
 
-    fn row(&self, i: usize) -> &[u32] {
-        &self.nonzero[self.starts[i]..self.starts[i + 1]]
+    /// Row i's non-zero features, ascending, if it is sparse.
+    fn row(&self, i: usize) -> Option<&[u32]> {
+        self.sparse[i].then(|| &self.nonzero[self.starts[i]..self.starts[i + 1]])
     }
 }
 
@@ -464,24 +474,16 @@ impl Mlp {
             };
             // ∇W = δ Aᵀ_{l−1} + 2 l2 W.
             let gw = &mut grad_w[l];
-            if l == 0 && is_sparse(first.nonzero.len(), prev.len()) {
+            if l == 0 && is_sparse(first.total_nonzero, prev.len()) {
                 sparse_weight_gradient(gw, &here[0][..rows * n], prev, first);
             } else {
                 gw.gemm(1.0, &delta, &transposed(prev, cols, n), 0.0);
             }
             if l2 > 0.0 {
-                for (g, &wi) in gw.as_mut_slice().iter_mut().zip(w.as_slice()) {
-                    *g += 2.0 * l2 * wi;
-                }
+                add_scaled(gw.as_mut_slice(), 2.0 * l2, w.as_slice());
             }
             // ∇b = δ 1.
-            let gb = grad_b[l].as_mut_slice();
-            gb.fill(0.0);
-            for col in here[0][..rows * n].chunks_exact(rows) {
-                for (g, &x) in gb.iter_mut().zip(col) {
-                    *g += x;
-                }
-            }
+            sum_columns(&here[0][..rows * n], grad_b[l].as_mut_slice());
             // δ_{l−1} = (Wᵀ δ) ⊙ act'(A_{l−1}), with Wᵀ copied out (see [`transposed`]).
             if l > 0 {
                 let below = &mut below[l - 1][..cols * n];
@@ -508,14 +510,37 @@ impl Mlp {
             .zip(&self.train.grad_w)
             .zip(&self.train.grad_b)
         {
-            for (w, g) in layer.weights.as_mut_slice().iter_mut().zip(gw.as_slice()) {
-                *w -= lr * g;
-            }
-            for (b, g) in layer.bias.as_mut_slice().iter_mut().zip(gb.as_slice()) {
-                *b -= lr * g;
-            }
+            descend(layer.weights.as_mut_slice(), lr, gw.as_slice());
+            descend(layer.bias.as_mut_slice(), lr, gb.as_slice());
         }
         mse
+    }
+}
+
+/// `y += c x`, element by element.
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
+fn add_scaled(y: &mut [f64], c: f64, x: &[f64]) {
+    for (y, &x) in y.iter_mut().zip(x) {
+        *y += c * x;
+    }
+}
+
+/// `θ ← θ − lr g`, element by element.
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
+fn descend(theta: &mut [f64], lr: f64, g: &[f64]) {
+    for (t, &g) in theta.iter_mut().zip(g) {
+        *t -= lr * g;
+    }
+}
+
+/// `sums = M 1` for the column-major `M` with `sums.len()` rows, columns added in order.
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
+fn sum_columns(m: &[f64], sums: &mut [f64]) {
+    sums.fill(0.0);
+    for col in m.chunks_exact(sums.len()) {
+        for (s, &x) in sums.iter_mut().zip(col) {
+            *s += x;
+        }
     }
 }
 
@@ -555,14 +580,35 @@ fn is_sparse(nonzeros: usize, len: usize) -> bool {
 }
 
 /// `z = W x` for one input row, visiting only its non-zero features `nonzero` (ascending).
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
 fn sparse_row_product(w: &DMatrix<f64>, x: &[f64], nonzero: &[u32], z: &mut [f64]) {
+    // Blocks of outputs stay in registers across the features; each output is still
+    // 0 + x_j1 w_j1 + x_j2 w_j2 + …, in feature order.
+    const BLOCK: usize = 32;
     let rows = w.nrows();
-    z.fill(0.0);
+    let w = w.as_slice();
+    let mut blocks = z.chunks_exact_mut(BLOCK);
+    for (b, out) in blocks.by_ref().enumerate() {
+        let start = b * BLOCK;
+        let mut acc = [0.0; BLOCK];
+        for &j in nonzero {
+            let j = j as usize;
+            let column: &[f64; BLOCK] = w[j * rows + start..j * rows + start + BLOCK]
+                .try_into()
+                .expect("a block of the column");
+            for (a, &wi) in acc.iter_mut().zip(column) {
+                *a += x[j] * wi;
+            }
+        }
+        out.copy_from_slice(&acc);
+    }
+    let tail = blocks.into_remainder();
+    let start = rows - tail.len();
+    tail.fill(0.0);
     for &j in nonzero {
         let j = j as usize;
-        let column = &w.as_slice()[j * rows..(j + 1) * rows];
-        for (zi, &wi) in z.iter_mut().zip(column) {
-            *zi += x[j] * wi;
+        for (a, &wi) in tail.iter_mut().zip(&w[j * rows + start..(j + 1) * rows]) {
+            *a += x[j] * wi;
         }
     }
 }
@@ -578,21 +624,106 @@ fn sparse_weight_gradient(
     let (rows, cols) = gw.shape();
     let g = gw.as_mut_slice();
     g.fill(0.0);
+    let mut add = |j: usize, v: f64, d: &[f64]| {
+        for (gk, &dk) in g[j * rows..(j + 1) * rows].iter_mut().zip(d) {
+            *gk += v * dk;
+        }
+    };
     for (i, d) in delta.chunks_exact(rows).enumerate() {
-        for &j in first.row(i) {
-            let j = j as usize;
-            let v = x[i * cols + j];
-            for (gk, &dk) in g[j * rows..(j + 1) * rows].iter_mut().zip(d) {
-                *gk += v * dk;
+        let row = &x[i * cols..(i + 1) * cols];
+        match first.row(i) {
+            Some(nonzero) => {
+                for &j in nonzero {
+                    add(j as usize, row[j as usize], d);
+                }
+            }
+            None => {
+                for (j, &v) in row.iter().enumerate() {
+                    if v != 0.0 {
+                        add(j, v, d);
+                    }
+                }
             }
         }
     }
 }
 
+/// How many entries of `row` are not zero.
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
+fn count_nonzero(row: &[f64]) -> usize {
+    let mut count = 0;
+    for v in row {
+        count += usize::from(*v != 0.0);
+    }
+    count
+}
+
+/// Appends the indices of `row`'s non-zero entries, ascending. Blocks of eight entries are
+/// tested together first (a vectorized test): an edge row is zero but for one factor.
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
+fn push_nonzero_features(row: &[f64], out: &mut Vec<u32>) {
+    const BLOCK: usize = 8;
+    let mut blocks = row.chunks_exact(BLOCK);
+    for (b, block) in blocks.by_ref().enumerate() {
+        let mut any = false;
+        for v in block {
+            any |= *v != 0.0;
+        }
+        if any {
+            for (k, v) in block.iter().enumerate() {
+                if *v != 0.0 {
+                    out.push((b * BLOCK + k) as u32);
+                }
+            }
+        }
+    }
+    let tail = row.len() - row.len() % BLOCK;
+    for (k, v) in blocks.remainder().iter().enumerate() {
+        if *v != 0.0 {
+            out.push((tail + k) as u32);
+        }
+    }
+}
+
+/// `Z = W A` for a layer with at most [`SMALL_SIDE`] outputs or inputs, such as the
+/// scalar output layer: the same arithmetic as nalgebra's own loops for such products
+/// (per output, the products summed in input order, starting from the first), computed
+/// eight samples at a time, where nalgebra walks one sample's strided column per input.
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
+fn small_product(w: &DMatrix<f64>, a: &[f64], n: usize, z: &mut [f64]) {
+    const LANES: usize = 8;
+    let (rows, cols) = w.shape();
+    let w = w.as_slice();
+    let mut j = 0;
+    while j < n {
+        let lanes = LANES.min(n - j);
+        for r in 0..rows {
+            let mut acc = [0.0; LANES];
+            for (l, acc) in acc[..lanes].iter_mut().enumerate() {
+                *acc = w[r] * a[(j + l) * cols];
+            }
+            for k in 1..cols {
+                let wk = w[k * rows + r];
+                for (l, acc) in acc[..lanes].iter_mut().enumerate() {
+                    *acc += wk * a[(j + l) * cols + k];
+                }
+            }
+            for (l, acc) in acc[..lanes].iter().enumerate() {
+                z[(j + l) * rows + r] = *acc;
+            }
+        }
+        j += lanes;
+    }
+}
+
+/// nalgebra hands products with a side of at most this many to its own loops rather than
+/// to `matrixmultiply`.
+const SMALL_SIDE: usize = 5;
+
 /// The first layer's `Z = W X` (without the bias). Each row takes its own path: a sparse
 /// row ([`SPARSE_DENSITY`]) the sparse product, the others one `gemm` over them packed
 /// together (padded to [`MIN_PREDICT_ROWS`]), so a row's result never depends on its
-/// batch. Leaves every row's non-zero features listed in `scratch`.
+/// batch. Leaves every sparse row's non-zero features listed in `scratch`.
 fn first_layer(
     w: &DMatrix<f64>,
     x: &[f64],
@@ -604,8 +735,7 @@ fn first_layer(
     scratch.index(x, n, cols);
     scratch.dense_rows.clear();
     for i in 0..n {
-        let nonzero = scratch.row(i);
-        if is_sparse(nonzero.len(), cols) {
+        if let Some(nonzero) = scratch.row(i) {
             let row = &x[i * cols..(i + 1) * cols];
             sparse_row_product(w, row, nonzero, &mut z[i * rows..(i + 1) * rows]);
         } else {
@@ -658,6 +788,8 @@ fn forward(
         let z = &mut here[0][..rows * n];
         if l == 0 {
             first_layer(&layer.weights, &x[..cols * n], n, z, first);
+        } else if rows.min(cols) <= SMALL_SIDE {
+            small_product(&layer.weights, &done[l - 1][..cols * n], n, z);
         } else {
             DMatrixViewMut::from_slice(z, rows, n).gemm(
                 1.0,
@@ -667,13 +799,63 @@ fn forward(
             );
         }
         let b = layer.bias.as_slice();
-        for col in z.chunks_exact_mut(rows) {
-            for (v, &bi) in col.iter_mut().zip(b) {
-                *v += bi;
-            }
-        }
         if l < last {
-            act.apply_in_place(z);
+            act.add_bias_and_apply(z, b);
+        } else {
+            add_bias(z, b);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn values(seed: u64, len: usize) -> Vec<f64> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        (0..len).map(|_| rng.random_range(-1.0..1.0)).collect()
+    }
+
+    #[test]
+    fn small_products_are_nalgebras_to_the_bit() {
+        // Outputs or inputs of at most 5, batches on both sides of the eight-sample block.
+        for (rows, cols, n) in [(1, 50, 6), (1, 50, 257), (3, 7, 13), (8, 5, 9), (5, 5, 8)] {
+            let w = DMatrix::from_vec(rows, cols, values(1, rows * cols));
+            let a = values(2, cols * n);
+            let mut expected = DMatrix::<f64>::zeros(rows, n);
+            expected.gemm(1.0, &w, &DMatrixView::from_slice(&a, cols, n), 0.0);
+            let mut z = vec![f64::NAN; rows * n];
+            small_product(&w, &a, n, &mut z);
+            assert_eq!(
+                z.as_slice(),
+                expected.as_slice(),
+                "{rows}×{cols}, {n} samples"
+            );
+        }
+    }
+
+    #[test]
+    fn sparse_row_products_add_the_features_in_order() {
+        // 100 outputs: three blocks of 32 and a tail of 4.
+        let (rows, cols) = (100, 30);
+        let w = DMatrix::from_vec(rows, cols, values(3, rows * cols));
+        let mut x = vec![0.0; cols];
+        let nonzero = [2u32, 3, 17, 29];
+        for (&j, v) in nonzero.iter().zip(values(4, 4)) {
+            x[j as usize] = v;
+        }
+        let mut z = vec![f64::NAN; rows];
+        sparse_row_product(&w, &x, &nonzero, &mut z);
+        for (i, &zi) in z.iter().enumerate() {
+            let mut expected = 0.0;
+            for &j in &nonzero {
+                expected += x[j as usize] * w[(i, j as usize)];
+            }
+            assert_eq!(zi, expected, "output {i}");
+        }
+        let mut listed = Vec::new();
+        push_nonzero_features(&x, &mut listed);
+        assert_eq!(listed, nonzero);
+        assert_eq!(count_nonzero(&x), 4);
     }
 }

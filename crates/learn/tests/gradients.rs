@@ -155,4 +155,16 @@ fn gradients_through_the_sparse_first_layer() {
     let mixed = |i: usize, j: usize| i.is_multiple_of(3) || j == i % 12;
     let e = worst_relative_error_with(Activation::Tanh, (12, 9), vec![8, 7], 0.01, 9, mixed);
     assert!(e < 1e-5, "mixed: {e:e}");
+    // One dense row among sparse ones, the batch sparse as a whole (59 of 800 features):
+    // the sparse weight gradient visits the dense row's features itself.
+    let one_dense = |i: usize, j: usize| i == 4 || j == (3 * i) % 40;
+    let e = worst_relative_error_with(
+        Activation::Sigmoid,
+        (40, 20),
+        vec![8, 7],
+        0.01,
+        10,
+        one_dense,
+    );
+    assert!(e < 1e-5, "one dense row: {e:e}");
 }
