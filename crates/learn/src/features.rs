@@ -89,7 +89,7 @@ impl FeatureSpec {
             "features: out has the wrong length"
         );
         for ((o, &b), &a) in out.iter_mut().zip(before).zip(after) {
-            *o = p_ln_p(a) - p_ln_p(b);
+            *o = if a == b { 0.0 } else { p_ln_p(a) - p_ln_p(b) };
         }
         self.write_bits(given, previous_given, &mut out[n..]);
     }
@@ -124,7 +124,7 @@ impl FeatureSpec {
             .zip(afters.chunks_exact(n))
             .zip(given)
         {
-            self.write_with_terms(before_terms, after, g, previous_given, row);
+            self.write_with_terms((before, before_terms), after, g, previous_given, row);
         }
     }
 
@@ -134,18 +134,21 @@ impl FeatureSpec {
         terms.extend(before.iter().map(|&p| p_ln_p(p)));
     }
 
-    /// One row from precomputed `before_i ln before_i` (lengths checked by the callers).
+    /// One row from `before` and its precomputed `before_i ln before_i` (lengths checked by
+    /// the callers).
     pub(crate) fn write_with_terms(
         &self,
-        before_terms: &[f64],
+        (before, before_terms): (&[f64], &[f64]),
         after: &[f64],
         given: bool,
         previous_given: bool,
         row: &mut [f64],
     ) {
         let n = self.belief_len;
-        for ((o, &bt), &a) in row.iter_mut().zip(before_terms).zip(after) {
-            *o = p_ln_p(a) - bt;
+        // An entry the step left as it was gives x − x = 0 exactly: its logarithm is
+        // skipped (an edge without T_H noise changes one factor of the belief).
+        for (((o, &bt), &a), &b) in row.iter_mut().zip(before_terms).zip(after).zip(before) {
+            *o = if a == b { 0.0 } else { p_ln_p(a) - bt };
         }
         self.write_bits(given, previous_given, &mut row[n..]);
     }

@@ -187,7 +187,7 @@ impl Score for LearnedScore {
             s.rows.resize(k * w, 0.0);
             for (row, &r) in s.rows.chunks_exact_mut(w).zip(&s.picked) {
                 self.features.write_with_terms(
-                    &s.before_terms,
+                    (before, &s.before_terms),
                     &afters[r * n..(r + 1) * n],
                     given[r],
                     previous_given,

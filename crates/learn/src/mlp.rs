@@ -466,7 +466,6 @@ impl Mlp {
             let w = &self.layers[l].weights;
             let (rows, cols) = w.shape();
             let (below, here) = deltas.split_at_mut(l);
-            let delta = DMatrixView::from_slice(&here[0][..rows * n], rows, n);
             let prev: &[f64] = if l == 0 {
                 inputs
             } else {
@@ -477,7 +476,7 @@ impl Mlp {
             if l == 0 && is_sparse(first.total_nonzero, prev.len()) {
                 sparse_weight_gradient(gw, &here[0][..rows * n], prev, first);
             } else {
-                gw.gemm(1.0, &delta, &transposed(prev, cols, n), 0.0);
+                weight_gradient(gw, &here[0][..rows * n], prev, n);
             }
             if l2 > 0.0 {
                 add_scaled(gw.as_mut_slice(), 2.0 * l2, w.as_slice());
@@ -488,7 +487,7 @@ impl Mlp {
             if l > 0 {
                 let below = &mut below[l - 1][..cols * n];
                 w.transpose_to(&mut w_t[l]);
-                DMatrixViewMut::from_slice(below, cols, n).gemm(1.0, &w_t[l], &delta, 0.0);
+                product(&w_t[l], &here[0][..rows * n], n, below);
                 act.backprop_in_place(below, prev);
             }
         }
@@ -615,6 +614,7 @@ fn sparse_row_product(w: &DMatrix<f64>, x: &[f64], nonzero: &[u32], z: &mut [f64
 
 /// `∇W = δ Xᵀ` for sparse inputs: per row, one scaled copy of δ per non-zero feature (as
 /// listed by the forward pass in `first`).
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
 fn sparse_weight_gradient(
     gw: &mut DMatrix<f64>,
     delta: &[f64],
@@ -685,15 +685,29 @@ fn push_nonzero_features(row: &[f64], out: &mut Vec<u32>) {
     }
 }
 
-/// `Z = W A` for a layer with at most [`SMALL_SIDE`] outputs or inputs, such as the
-/// scalar output layer: the same arithmetic as nalgebra's own loops for such products
-/// (per output, the products summed in input order, starting from the first), computed
-/// eight samples at a time, where nalgebra walks one sample's strided column per input.
+/// `Z = W A` for a product with a side of at most [`SMALL_SIDE`], such as the scalar
+/// output layer: the same arithmetic as nalgebra's own loops for such products (per
+/// output, the products summed in input order, starting from the first). Few outputs go
+/// eight samples at a time, many one sample at a time along W's contiguous columns.
 #[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
 fn small_product(w: &DMatrix<f64>, a: &[f64], n: usize, z: &mut [f64]) {
     const LANES: usize = 8;
     let (rows, cols) = w.shape();
     let w = w.as_slice();
+    if rows >= LANES {
+        // Many outputs: one sample at a time, along the contiguous columns of W.
+        for (zj, aj) in z.chunks_exact_mut(rows).zip(a.chunks_exact(cols)).take(n) {
+            for (zr, &wr) in zj.iter_mut().zip(&w[..rows]) {
+                *zr = wr * aj[0];
+            }
+            for (k, &ak) in aj.iter().enumerate().skip(1) {
+                for (zr, &wr) in zj.iter_mut().zip(&w[k * rows..(k + 1) * rows]) {
+                    *zr += wr * ak;
+                }
+            }
+        }
+        return;
+    }
     let mut j = 0;
     while j < n {
         let lanes = LANES.min(n - j);
@@ -720,6 +734,71 @@ fn small_product(w: &DMatrix<f64>, a: &[f64], n: usize, z: &mut [f64]) {
 /// to `matrixmultiply`.
 const SMALL_SIDE: usize = 5;
 
+/// `Z = W A` for the column-major `A` of `n` columns: `matrixmultiply` through nalgebra,
+/// or, where nalgebra would use its own loops, [`small_product`] (the same arithmetic).
+fn product(w: &DMatrix<f64>, a: &[f64], n: usize, z: &mut [f64]) {
+    let (rows, cols) = w.shape();
+    if rows.min(cols).min(n) <= SMALL_SIDE {
+        small_product(w, a, n, z);
+    } else {
+        DMatrixViewMut::from_slice(z, rows, n).gemm(
+            1.0,
+            w,
+            &DMatrixView::from_slice(&a[..cols * n], cols, n),
+            0.0,
+        );
+    }
+}
+
+/// `∇W = δ Aᵀ` for `δ` (`rows × n`) and `A` (`cols × n`), both column-major: through
+/// nalgebra and `matrixmultiply`, or, where nalgebra would use its own loops,
+/// [`small_weight_gradient`] (the same arithmetic).
+fn weight_gradient(gw: &mut DMatrix<f64>, delta: &[f64], a: &[f64], n: usize) {
+    let (rows, cols) = gw.shape();
+    if rows.min(cols).min(n) <= SMALL_SIDE {
+        small_weight_gradient(gw.as_mut_slice(), delta, a, (rows, cols, n));
+    } else {
+        gw.gemm(
+            1.0,
+            &DMatrixView::from_slice(&delta[..rows * n], rows, n),
+            &transposed(a, cols, n),
+            0.0,
+        );
+    }
+}
+
+/// `G = δ Aᵀ` as nalgebra's own loops compute it: each entry the sum over samples, in
+/// sample order, starting from the first sample's product; one sample's outer product at
+/// a time, along the contiguous side.
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
+fn small_weight_gradient(
+    g: &mut [f64],
+    delta: &[f64],
+    a: &[f64],
+    (rows, cols, n): (usize, usize, usize),
+) {
+    for i in 0..n {
+        let d = &delta[i * rows..(i + 1) * rows];
+        let x = &a[i * cols..(i + 1) * cols];
+        if rows >= cols {
+            for (column, &xj) in g.chunks_exact_mut(rows).zip(x) {
+                for (gr, &dr) in column.iter_mut().zip(d) {
+                    let p = dr * xj;
+                    *gr = if i == 0 { p } else { p + *gr };
+                }
+            }
+        } else {
+            for (r, &dr) in d.iter().enumerate() {
+                for (j, &xj) in x.iter().enumerate() {
+                    let p = dr * xj;
+                    let gj = &mut g[j * rows + r];
+                    *gj = if i == 0 { p } else { p + *gj };
+                }
+            }
+        }
+    }
+}
+
 /// The first layer's `Z = W X` (without the bias). Each row takes its own path: a sparse
 /// row ([`SPARSE_DENSITY`]) the sparse product, the others one `gemm` over them packed
 /// together (padded to [`MIN_PREDICT_ROWS`]), so a row's result never depends on its
@@ -744,12 +823,7 @@ fn first_layer(
     }
     let dense = scratch.dense_rows.len();
     if dense == n && n >= MIN_PREDICT_ROWS {
-        DMatrixViewMut::from_slice(z, rows, n).gemm(
-            1.0,
-            w,
-            &DMatrixView::from_slice(&x[..cols * n], cols, n),
-            0.0,
-        );
+        product(w, &x[..cols * n], n, z);
     } else if dense > 0 {
         let m = dense.max(MIN_PREDICT_ROWS);
         scratch.inputs.clear();
@@ -760,12 +834,7 @@ fn first_layer(
         }
         scratch.inputs.resize(m * cols, 0.0);
         scratch.outputs.resize(m * rows, 0.0);
-        DMatrixViewMut::from_slice(&mut scratch.outputs[..m * rows], rows, m).gemm(
-            1.0,
-            w,
-            &DMatrixView::from_slice(&scratch.inputs, cols, m),
-            0.0,
-        );
+        product(w, &scratch.inputs, m, &mut scratch.outputs[..m * rows]);
         for (k, &i) in scratch.dense_rows.iter().enumerate() {
             z[i * rows..(i + 1) * rows].copy_from_slice(&scratch.outputs[k * rows..(k + 1) * rows]);
         }
@@ -788,15 +857,8 @@ fn forward(
         let z = &mut here[0][..rows * n];
         if l == 0 {
             first_layer(&layer.weights, &x[..cols * n], n, z, first);
-        } else if rows.min(cols) <= SMALL_SIDE {
-            small_product(&layer.weights, &done[l - 1][..cols * n], n, z);
         } else {
-            DMatrixViewMut::from_slice(z, rows, n).gemm(
-                1.0,
-                &layer.weights,
-                &DMatrixView::from_slice(&done[l - 1][..cols * n], cols, n),
-                0.0,
-            );
+            product(&layer.weights, &done[l - 1][..cols * n], n, z);
         }
         let b = layer.bias.as_slice();
         if l < last {
@@ -819,18 +881,52 @@ mod tests {
     #[test]
     fn small_products_are_nalgebras_to_the_bit() {
         // Outputs or inputs of at most 5, batches on both sides of the eight-sample block.
-        for (rows, cols, n) in [(1, 50, 6), (1, 50, 257), (3, 7, 13), (8, 5, 9), (5, 5, 8)] {
+        for (rows, cols, n) in [
+            (1, 50, 6),
+            (1, 50, 257),
+            (3, 7, 13),
+            (8, 5, 9),
+            (5, 5, 8),
+            (50, 100, 3),
+            (100, 5, 40),
+            (7, 3, 9),
+        ] {
             let w = DMatrix::from_vec(rows, cols, values(1, rows * cols));
             let a = values(2, cols * n);
             let mut expected = DMatrix::<f64>::zeros(rows, n);
             expected.gemm(1.0, &w, &DMatrixView::from_slice(&a, cols, n), 0.0);
             let mut z = vec![f64::NAN; rows * n];
-            small_product(&w, &a, n, &mut z);
+            product(&w, &a, n, &mut z);
             assert_eq!(
                 z.as_slice(),
                 expected.as_slice(),
                 "{rows}×{cols}, {n} samples"
             );
+        }
+    }
+
+    #[test]
+    fn small_weight_gradients_are_nalgebras_to_the_bit() {
+        for (rows, cols, n) in [
+            (1, 50, 100),
+            (1, 50, 3),
+            (100, 5, 100),
+            (7, 9, 4),
+            (3, 3, 3),
+            (9, 7, 2),
+        ] {
+            let delta = values(5, rows * n);
+            let a = values(6, cols * n);
+            let mut expected = DMatrix::<f64>::zeros(rows, cols);
+            expected.gemm(
+                1.0,
+                &DMatrixView::from_slice(&delta, rows, n),
+                &transposed(&a, cols, n),
+                0.0,
+            );
+            let mut g = DMatrix::<f64>::from_element(rows, cols, f64::NAN);
+            weight_gradient(&mut g, &delta, &a, n);
+            assert_eq!(g, expected, "{rows}×{cols}, {n} samples");
         }
     }
 
