@@ -145,8 +145,8 @@ fn sigmoid_backprop(delta: &mut [f64], a: &[f64]) {
 ///
 /// Cody–Waite range reduction x = n ln 2 + r with |r| ≤ ln 2 / 2, a degree-13 Taylor
 /// polynomial for e^r (truncation error below 1e-17), and 2^n built from its bits.
-/// Compiled for plain x86-64 (SSE2) it runs two lanes at a time, 1.2–1.4× the speed of
-/// `f64::exp`; with AVX2 enabled (`-C target-cpu=x86-64-v3`) about twice that. The
+/// The activation loops inline it into versions for AVX-512 (8 lanes), AVX2 (4) and plain
+/// x86-64 (SSE2, 2 lanes: 1.2–1.4× the speed of `f64::exp`), chosen at run time. The
 /// argument is clamped to [−708, 709], so the result is always a finite normal number:
 /// e^x for x below −708 is returned as e^−708 ≈ 3.3e−308 instead of a subnormal or 0, and
 /// e^x above 709 as e^709 ≈ 8.2e307 instead of ∞. Relative error: a few units in the last

@@ -9,6 +9,11 @@
 //! (`d_L = 1`) is linear. Every product is one nalgebra `gemm` (backed by
 //! `matrixmultiply`) into a preallocated buffer; `δ Aᵀ` reads A through a strided view,
 //! `Wᵀ δ` uses a transposed copy of W refreshed each step (see `transposed` below).
+//! Products with a side of at most 5 (the scalar output layer, a narrow input) are the
+//! exception: nalgebra would run them through its own strided loops, and this module's
+//! `small_product` and `small_weight_gradient` do the same arithmetic along the contiguous
+//! side. The element-wise loops are compiled per SIMD level and chosen at run time, with
+//! the same results on every level (see `crate::activation`).
 //!
 //! # Sparse inputs
 //! The first layer is the exception. A row with at most [`SPARSE_DENSITY`] of its features
