@@ -57,6 +57,7 @@ mod error;
 pub mod features;
 pub mod learned_score;
 pub mod mlp;
+mod product;
 pub mod train;
 
 pub use error::{LearnError, Result};

@@ -6,20 +6,17 @@
 //! (`inputs[i * d + j]` is feature `j` of sample `i`), is read as the column-major `d × n`
 //! matrix X without copying. Layer `l` maps `A_{l−1}` (`d_{l−1} × n`) to
 //! `A_l = act(W_l A_{l−1} + b_l 1ᵀ)` with `W_l` of shape `d_l × d_{l−1}`; the last layer
-//! (`d_L = 1`) is linear. Every product is one nalgebra `gemm` (backed by
-//! `matrixmultiply`) into a preallocated buffer; `δ Aᵀ` reads A through a strided view,
-//! `Wᵀ δ` uses a transposed copy of W refreshed each step (see `transposed` below).
-//! Products with a side of at most 5 (the scalar output layer, a narrow input) are the
-//! exception: nalgebra would run them through its own strided loops, and this module's
-//! `small_product` and `small_weight_gradient` do the same arithmetic along the contiguous
-//! side. The element-wise loops are compiled per SIMD level and chosen at run time, with
-//! the same results on every level (see `crate::activation`).
+//! (`d_L = 1`) is linear. Every product is written out in this crate (`crate::product`, fused multiply-add chains
+//! in a fixed order, no buffer of its own) into a preallocated buffer; `δ Aᵀ` reads A
+//! through strides, `Wᵀ δ` uses a transposed copy of W refreshed each step. The
+//! element-wise loops are compiled per SIMD level and chosen at run time, with the same
+//! results on every level (see `crate::activation`).
 //!
 //! # Sparse inputs
 //! The first layer is the exception. A row with at most [`SPARSE_DENSITY`] of its features
 //! non-zero (an edge of the planner changes one factor of the belief, so its features are
 //! zero elsewhere) is multiplied by visiting its non-zero features only; the other rows of a
-//! chunk go through one `gemm` together. A batch that is sparse as a whole gets its first
+//! chunk go through one product together. A batch that is sparse as a whole gets its first
 //! weight gradient the same way.
 //!
 //! # Objective
@@ -32,27 +29,21 @@
 //! # Buffers
 //! [`Mlp`] owns its training buffers, sized for `batch_size` at construction, so
 //! [`Mlp::train_step`] allocates nothing of its own for batches of at most `batch_size` rows
-//! (a larger batch grows them once). One caveat: `matrixmultiply` allocates and frees its
-//! packing buffer inside every product of sides above 5, and nalgebra offers no way to pass
-//! one in; that is one `malloc`/`free` pair per large product, six per training step. Prediction takes `&self` and a caller-owned [`Scratch`], so one
+//! (a larger batch grows them once; a test counts the allocations). Prediction takes
+//! `&self` and a caller-owned [`Scratch`], so one
 //! network can predict from many threads, each with its own scratch; it runs in chunks of
 //! [`PREDICT_CHUNK`] rows so the scratch stays small and in cache.
 
 use crate::activation::{Activation, add_bias};
 use crate::error::{LearnError, Result};
-use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, DVector, Dyn, MatrixView};
+use crate::product::{Strides, multiply};
+use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 /// Rows per chunk in [`Mlp::predict_batch`].
 pub const PREDICT_CHUNK: usize = 256;
-
-/// Batches of fewer rows are padded to this many in prediction. nalgebra multiplies
-/// matrices with a side of at most 5 with its own loops, whose rounding differs from
-/// `matrixmultiply`'s; padding keeps every prediction on one path, so a row's prediction
-/// is the same to the bit whatever batch it comes in.
-const MIN_PREDICT_ROWS: usize = 6;
 
 /// The largest hidden layer width and batch size a config may ask for.
 pub const MAX_WIDTH: usize = 1 << 20;
@@ -151,14 +142,12 @@ impl Layer {
 #[derive(Debug, Clone, Default)]
 pub struct Scratch {
     acts: Vec<Vec<f64>>,
-    /// Inputs of a batch padded to [`MIN_PREDICT_ROWS`].
-    padded: Vec<f64>,
     first: FirstLayerScratch,
 }
 
 /// The first layer's buffers: every sparse row's non-zero features (found in one pass,
 /// reused by the weight gradient), and the dense rows of a chunk packed together for one
-/// `gemm`.
+/// product.
 #[derive(Debug, Clone, Default)]
 struct FirstLayerScratch {
     /// Row i's non-zero feature indices are `nonzero[starts[i]..starts[i + 1]]` when it is
@@ -208,7 +197,7 @@ struct TrainBuffers {
     deltas: Vec<Vec<f64>>,
     grad_w: Vec<DMatrix<f64>>,
     grad_b: Vec<DVector<f64>>,
-    /// Wᵀ of each layer, refreshed every step for δ_{l−1} = Wᵀ δ_l (see [`transposed`]).
+    /// Wᵀ of each layer, refreshed every step for δ_{l−1} = Wᵀ δ_l.
     w_t: Vec<DMatrix<f64>>,
     first: FirstLayerScratch,
 }
@@ -376,12 +365,8 @@ impl Mlp {
         if out.is_empty() {
             return;
         }
-        let Scratch {
-            acts,
-            padded,
-            first,
-        } = scratch;
-        let rows = out.len().clamp(MIN_PREDICT_ROWS, PREDICT_CHUNK);
+        let Scratch { acts, first } = scratch;
+        let rows = out.len().min(PREDICT_CHUNK);
         reserve(acts, &self.dims, rows);
         let last = self.layers.len() - 1;
         let act = self.config.activation;
@@ -390,14 +375,7 @@ impl Mlp {
             .zip(out.chunks_mut(PREDICT_CHUNK))
         {
             let n = y.len();
-            if n < MIN_PREDICT_ROWS {
-                padded.clear();
-                padded.extend_from_slice(x);
-                padded.resize(MIN_PREDICT_ROWS * d, 0.0);
-                forward(&self.layers, act, padded, MIN_PREDICT_ROWS, acts, first);
-            } else {
-                forward(&self.layers, act, x, n, acts, first);
-            }
+            forward(&self.layers, act, x, n, acts, first);
             y.copy_from_slice(&acts[last][..n]);
         }
     }
@@ -488,7 +466,7 @@ impl Mlp {
             }
             // ∇b = δ 1.
             sum_columns(&here[0][..rows * n], grad_b[l].as_mut_slice());
-            // δ_{l−1} = (Wᵀ δ) ⊙ act'(A_{l−1}), with Wᵀ copied out (see [`transposed`]).
+            // δ_{l−1} = (Wᵀ δ) ⊙ act'(A_{l−1}), with Wᵀ copied out (A's rows contiguous).
             if l > 0 {
                 let below = &mut below[l - 1][..cols * n];
                 w.transpose_to(&mut w_t[l]);
@@ -556,22 +534,6 @@ fn reserve(bufs: &mut Vec<Vec<f64>>, dims: &[usize], rows: usize) {
             b.resize(d * rows, 0.0);
         }
     }
-}
-
-/// The transpose of the column-major `rows × cols` matrix in `data`, as a strided view.
-///
-/// Use it only as the *right* operand of `gemm`. nalgebra 0.35's fallback for products
-/// with a side of at most 5 (per-column `gemv`) walks a left operand's columns as if
-/// contiguous, which reads and writes out of bounds for a row stride above 1; a right
-/// operand is read element by element with its strides, correctly on both paths.
-fn transposed(data: &[f64], rows: usize, cols: usize) -> MatrixView<'_, f64, Dyn, Dyn, Dyn, Dyn> {
-    MatrixView::<f64, Dyn, Dyn, Dyn, Dyn>::from_slice_with_strides(
-        &data[..rows * cols],
-        cols,
-        rows,
-        rows,
-        1,
-    )
 }
 
 /// Inputs with at most this fraction of non-zero features take the sparse first layer.
@@ -690,124 +652,35 @@ fn push_nonzero_features(row: &[f64], out: &mut Vec<u32>) {
     }
 }
 
-/// `Z = W A` for a product with a side of at most [`SMALL_SIDE`], such as the scalar
-/// output layer: the same arithmetic as nalgebra's own loops for such products (per
-/// output, the products summed in input order, starting from the first). Few outputs go
-/// eight samples at a time, many one sample at a time along W's contiguous columns.
-#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
-fn small_product(w: &DMatrix<f64>, a: &[f64], n: usize, z: &mut [f64]) {
-    const LANES: usize = 8;
-    let (rows, cols) = w.shape();
-    let w = w.as_slice();
-    if rows >= LANES {
-        // Many outputs: one sample at a time, along the contiguous columns of W.
-        for (zj, aj) in z.chunks_exact_mut(rows).zip(a.chunks_exact(cols)).take(n) {
-            for (zr, &wr) in zj.iter_mut().zip(&w[..rows]) {
-                *zr = wr * aj[0];
-            }
-            for (k, &ak) in aj.iter().enumerate().skip(1) {
-                for (zr, &wr) in zj.iter_mut().zip(&w[k * rows..(k + 1) * rows]) {
-                    *zr += wr * ak;
-                }
-            }
-        }
-        return;
-    }
-    let mut j = 0;
-    while j < n {
-        let lanes = LANES.min(n - j);
-        for r in 0..rows {
-            let mut acc = [0.0; LANES];
-            for (l, acc) in acc[..lanes].iter_mut().enumerate() {
-                *acc = w[r] * a[(j + l) * cols];
-            }
-            for k in 1..cols {
-                let wk = w[k * rows + r];
-                for (l, acc) in acc[..lanes].iter_mut().enumerate() {
-                    *acc += wk * a[(j + l) * cols + k];
-                }
-            }
-            for (l, acc) in acc[..lanes].iter().enumerate() {
-                z[(j + l) * rows + r] = *acc;
-            }
-        }
-        j += lanes;
-    }
-}
-
-/// nalgebra hands products with a side of at most this many to its own loops rather than
-/// to `matrixmultiply`.
-const SMALL_SIDE: usize = 5;
-
-/// `Z = W A` for the column-major `A` of `n` columns: `matrixmultiply` through nalgebra,
-/// or, where nalgebra would use its own loops, [`small_product`] (the same arithmetic).
+/// `Z = W A` for the column-major `A` of `n` columns.
 fn product(w: &DMatrix<f64>, a: &[f64], n: usize, z: &mut [f64]) {
     let (rows, cols) = w.shape();
-    if rows.min(cols).min(n) <= SMALL_SIDE {
-        small_product(w, a, n, z);
-    } else {
-        DMatrixViewMut::from_slice(z, rows, n).gemm(
-            1.0,
-            w,
-            &DMatrixView::from_slice(&a[..cols * n], cols, n),
-            0.0,
-        );
-    }
+    multiply(
+        w.as_slice(),
+        (rows, cols),
+        a,
+        Strides::column_major(cols),
+        n,
+        z,
+    );
 }
 
-/// `∇W = δ Aᵀ` for `δ` (`rows × n`) and `A` (`cols × n`), both column-major: through
-/// nalgebra and `matrixmultiply`, or, where nalgebra would use its own loops,
-/// [`small_weight_gradient`] (the same arithmetic).
+/// `∇W = δ Aᵀ` for `δ` (`rows × n`) and `A` (`cols × n`), both column-major.
 fn weight_gradient(gw: &mut DMatrix<f64>, delta: &[f64], a: &[f64], n: usize) {
     let (rows, cols) = gw.shape();
-    if rows.min(cols).min(n) <= SMALL_SIDE {
-        small_weight_gradient(gw.as_mut_slice(), delta, a, (rows, cols, n));
-    } else {
-        gw.gemm(
-            1.0,
-            &DMatrixView::from_slice(&delta[..rows * n], rows, n),
-            &transposed(a, cols, n),
-            0.0,
-        );
-    }
-}
-
-/// `G = δ Aᵀ` as nalgebra's own loops compute it: each entry the sum over samples, in
-/// sample order, starting from the first sample's product; one sample's outer product at
-/// a time, along the contiguous side.
-#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
-fn small_weight_gradient(
-    g: &mut [f64],
-    delta: &[f64],
-    a: &[f64],
-    (rows, cols, n): (usize, usize, usize),
-) {
-    for i in 0..n {
-        let d = &delta[i * rows..(i + 1) * rows];
-        let x = &a[i * cols..(i + 1) * cols];
-        if rows >= cols {
-            for (column, &xj) in g.chunks_exact_mut(rows).zip(x) {
-                for (gr, &dr) in column.iter_mut().zip(d) {
-                    let p = dr * xj;
-                    *gr = if i == 0 { p } else { p + *gr };
-                }
-            }
-        } else {
-            for (r, &dr) in d.iter().enumerate() {
-                for (j, &xj) in x.iter().enumerate() {
-                    let p = dr * xj;
-                    let gj = &mut g[j * rows + r];
-                    *gj = if i == 0 { p } else { p + *gj };
-                }
-            }
-        }
-    }
+    multiply(
+        delta,
+        (rows, n),
+        a,
+        Strides::transposed(cols),
+        cols,
+        gw.as_mut_slice(),
+    );
 }
 
 /// The first layer's `Z = W X` (without the bias). Each row takes its own path: a sparse
-/// row ([`SPARSE_DENSITY`]) the sparse product, the others one `gemm` over them packed
-/// together (padded to [`MIN_PREDICT_ROWS`]), so a row's result never depends on its
-/// batch. Leaves every sparse row's non-zero features listed in `scratch`.
+/// row ([`SPARSE_DENSITY`]) the sparse product, the others one product over them packed
+/// together, so a row's result never depends on its batch. Leaves every sparse row's non-zero features listed in `scratch`.
 fn first_layer(
     w: &DMatrix<f64>,
     x: &[f64],
@@ -827,19 +700,17 @@ fn first_layer(
         }
     }
     let dense = scratch.dense_rows.len();
-    if dense == n && n >= MIN_PREDICT_ROWS {
+    if dense == n {
         product(w, &x[..cols * n], n, z);
     } else if dense > 0 {
-        let m = dense.max(MIN_PREDICT_ROWS);
         scratch.inputs.clear();
         for &i in &scratch.dense_rows {
             scratch
                 .inputs
                 .extend_from_slice(&x[i * cols..(i + 1) * cols]);
         }
-        scratch.inputs.resize(m * cols, 0.0);
-        scratch.outputs.resize(m * rows, 0.0);
-        product(w, &scratch.inputs, m, &mut scratch.outputs[..m * rows]);
+        scratch.outputs.resize(dense * rows, 0.0);
+        product(w, &scratch.inputs, dense, &mut scratch.outputs);
         for (k, &i) in scratch.dense_rows.iter().enumerate() {
             z[i * rows..(i + 1) * rows].copy_from_slice(&scratch.outputs[k * rows..(k + 1) * rows]);
         }
@@ -881,58 +752,6 @@ mod tests {
     fn values(seed: u64, len: usize) -> Vec<f64> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         (0..len).map(|_| rng.random_range(-1.0..1.0)).collect()
-    }
-
-    #[test]
-    fn small_products_are_nalgebras_to_the_bit() {
-        // Outputs or inputs of at most 5, batches on both sides of the eight-sample block.
-        for (rows, cols, n) in [
-            (1, 50, 6),
-            (1, 50, 257),
-            (3, 7, 13),
-            (8, 5, 9),
-            (5, 5, 8),
-            (50, 100, 3),
-            (100, 5, 40),
-            (7, 3, 9),
-        ] {
-            let w = DMatrix::from_vec(rows, cols, values(1, rows * cols));
-            let a = values(2, cols * n);
-            let mut expected = DMatrix::<f64>::zeros(rows, n);
-            expected.gemm(1.0, &w, &DMatrixView::from_slice(&a, cols, n), 0.0);
-            let mut z = vec![f64::NAN; rows * n];
-            product(&w, &a, n, &mut z);
-            assert_eq!(
-                z.as_slice(),
-                expected.as_slice(),
-                "{rows}×{cols}, {n} samples"
-            );
-        }
-    }
-
-    #[test]
-    fn small_weight_gradients_are_nalgebras_to_the_bit() {
-        for (rows, cols, n) in [
-            (1, 50, 100),
-            (1, 50, 3),
-            (100, 5, 100),
-            (7, 9, 4),
-            (3, 3, 3),
-            (9, 7, 2),
-        ] {
-            let delta = values(5, rows * n);
-            let a = values(6, cols * n);
-            let mut expected = DMatrix::<f64>::zeros(rows, cols);
-            expected.gemm(
-                1.0,
-                &DMatrixView::from_slice(&delta, rows, n),
-                &transposed(&a, cols, n),
-                0.0,
-            );
-            let mut g = DMatrix::<f64>::from_element(rows, cols, f64::NAN);
-            weight_gradient(&mut g, &delta, &a, n);
-            assert_eq!(g, expected, "{rows}×{cols}, {n} samples");
-        }
     }
 
     #[test]
