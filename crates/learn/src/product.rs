@@ -153,6 +153,18 @@ fn block<const ROWS: usize, const COLS: usize>(
                 }
             }
         }
+    } else if strides.col_stride == 1 {
+        // B's rows contiguous (B is a column-major matrix's transpose).
+        for (p, column) in a_columns.enumerate() {
+            let column: &[f64; ROWS] = column[..ROWS].try_into().expect("ROWS entries");
+            let at = p * strides.row_stride + j;
+            let b_row: &[f64; COLS] = b[at..at + COLS].try_into().expect("COLS entries");
+            for (acc, &bv) in acc.iter_mut().zip(b_row) {
+                for (x, &av) in acc.iter_mut().zip(column) {
+                    *x = av.mul_add(bv, *x);
+                }
+            }
+        }
     } else {
         // B's rows spread out: COLS entries of row p, `col_stride` apart.
         for (p, column) in a_columns.enumerate() {
@@ -212,9 +224,15 @@ mod tests {
             (15, 4, 6),
         ] {
             let a = values(1, m * k);
+            // Neither stride 1: the general path.
+            let spread = Strides {
+                row_stride: 2,
+                col_stride: 2 * k + 1,
+            };
             for (b, s) in [
                 (values(2, k * n), Strides::column_major(k)),
                 (values(3, k * n), Strides::transposed(n)),
+                (values(7, (2 * k + 1) * n), spread),
             ] {
                 let mut c = vec![f64::NAN; m * n];
                 multiply(&a, (m, k), &b, s, n, &mut c);
