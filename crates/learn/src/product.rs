@@ -44,6 +44,18 @@ impl Strides {
     }
 }
 
+/// The operands of `C = A B`: A is `m × k` column-major in `a`, B is `k × n` laid out as
+/// `strides` says.
+#[derive(Clone, Copy)]
+struct Operands<'a> {
+    a: &'a [f64],
+    m: usize,
+    k: usize,
+    b: &'a [f64],
+    strides: Strides,
+    n: usize,
+}
+
 /// `C = A B`, overwriting C: A is `m × k` column-major in `a`, B is `k × n` laid out as
 /// `strides` says, C is `m × n` column-major in `c`.
 ///
@@ -68,59 +80,53 @@ pub(crate) fn multiply(
     }
     let last = (k - 1) * strides.row_stride + (n - 1) * strides.col_stride;
     assert!(b.len() > last, "product: B is too short");
-    multiply_blocks(a, (m, k), b, strides, n, c);
+    let ops = Operands {
+        a,
+        m,
+        k,
+        b,
+        strides,
+        n,
+    };
+    multiply_blocks(ops, c);
 }
 
 #[multiversion::multiversion(targets("x86_64+avx512f+avx2+fma", "x86_64+avx2+fma"))]
-fn multiply_blocks(
-    a: &[f64],
-    (m, k): (usize, usize),
-    b: &[f64],
-    strides: Strides,
-    n: usize,
-    c: &mut [f64],
-) {
+fn multiply_blocks<'a>(ops: Operands<'a>, c: &mut [f64]) {
     let mut i = 0;
-    while i + BLOCK_ROWS <= m {
-        sweep::<BLOCK_ROWS>(a, (m, k), b, strides, (i, n), c);
+    while i + BLOCK_ROWS <= ops.m {
+        sweep::<BLOCK_ROWS>(ops, i, c);
         i += BLOCK_ROWS;
     }
     // The last rows in blocks of 8, 4, 2 and 1.
-    if m - i >= 8 {
-        sweep::<8>(a, (m, k), b, strides, (i, n), c);
+    if ops.m - i >= 8 {
+        sweep::<8>(ops, i, c);
         i += 8;
     }
-    if m - i >= 4 {
-        sweep::<4>(a, (m, k), b, strides, (i, n), c);
+    if ops.m - i >= 4 {
+        sweep::<4>(ops, i, c);
         i += 4;
     }
-    if m - i >= 2 {
-        sweep::<2>(a, (m, k), b, strides, (i, n), c);
+    if ops.m - i >= 2 {
+        sweep::<2>(ops, i, c);
         i += 2;
     }
-    if m - i >= 1 {
-        sweep::<1>(a, (m, k), b, strides, (i, n), c);
+    if ops.m - i >= 1 {
+        sweep::<1>(ops, i, c);
     }
 }
 
 /// Rows `i..i + ROWS` of C, every column: blocks of [`BLOCK_COLS`] columns, then one at a
 /// time.
 #[inline(always)]
-fn sweep<const ROWS: usize>(
-    a: &[f64],
-    (m, k): (usize, usize),
-    b: &[f64],
-    strides: Strides,
-    (i, n): (usize, usize),
-    c: &mut [f64],
-) {
+fn sweep<const ROWS: usize>(ops: Operands<'_>, i: usize, c: &mut [f64]) {
     let mut j = 0;
-    while j + BLOCK_COLS <= n {
-        block::<ROWS, BLOCK_COLS>(a, (m, k), b, strides, (i, j), c);
+    while j + BLOCK_COLS <= ops.n {
+        block::<ROWS, BLOCK_COLS>(ops, (i, j), c);
         j += BLOCK_COLS;
     }
-    while j < n {
-        block::<ROWS, 1>(a, (m, k), b, strides, (i, j), c);
+    while j < ops.n {
+        block::<ROWS, 1>(ops, (i, j), c);
         j += 1;
     }
 }
@@ -128,16 +134,23 @@ fn sweep<const ROWS: usize>(
 /// Rows `i..i + ROWS` of C in columns `j..j + COLS`, in registers across the inner index.
 #[inline(always)]
 fn block<const ROWS: usize, const COLS: usize>(
-    a: &[f64],
-    (m, k): (usize, usize),
-    b: &[f64],
-    strides: Strides,
+    Operands {
+        a,
+        m,
+        k,
+        b,
+        strides,
+        ..
+    }: Operands<'_>,
     (i, j): (usize, usize),
     c: &mut [f64],
 ) {
     let mut acc = [[0.0f64; ROWS]; COLS];
     // A's block, column after column (the last chunk is m − i ≥ ROWS long).
-    let a_columns = a[i..i + (k - 1) * m + ROWS].chunks(m);
+    let a_columns = a[i..i + (k - 1) * m + ROWS].chunks(m).map(|column| {
+        let column: &[f64; ROWS] = column[..ROWS].try_into().expect("ROWS entries");
+        column
+    });
     if strides.row_stride == 1 {
         // B column-major: COLS contiguous columns of length k.
         let b_columns: [&[f64]; COLS] = std::array::from_fn(|q| {
@@ -145,43 +158,42 @@ fn block<const ROWS: usize, const COLS: usize>(
             &b[at..at + k]
         });
         for (p, column) in a_columns.enumerate() {
-            let column: &[f64; ROWS] = column[..ROWS].try_into().expect("ROWS entries");
-            for (acc, b_column) in acc.iter_mut().zip(&b_columns) {
-                let bv = b_column[p];
-                for (x, &av) in acc.iter_mut().zip(column) {
-                    *x = av.mul_add(bv, *x);
-                }
-            }
+            accumulate(&mut acc, column, |q| b_columns[q][p]);
         }
     } else if strides.col_stride == 1 {
         // B's rows contiguous (B is a column-major matrix's transpose).
         for (p, column) in a_columns.enumerate() {
-            let column: &[f64; ROWS] = column[..ROWS].try_into().expect("ROWS entries");
             let at = p * strides.row_stride + j;
             let b_row: &[f64; COLS] = b[at..at + COLS].try_into().expect("COLS entries");
-            for (acc, &bv) in acc.iter_mut().zip(b_row) {
-                for (x, &av) in acc.iter_mut().zip(column) {
-                    *x = av.mul_add(bv, *x);
-                }
-            }
+            accumulate(&mut acc, column, |q| b_row[q]);
         }
     } else {
         // B's rows spread out: COLS entries of row p, `col_stride` apart.
         for (p, column) in a_columns.enumerate() {
-            let column: &[f64; ROWS] = column[..ROWS].try_into().expect("ROWS entries");
             let at = p * strides.row_stride + j * strides.col_stride;
             let b_row = &b[at..=at + (COLS - 1) * strides.col_stride];
-            for (q, acc) in acc.iter_mut().enumerate() {
-                let bv = b_row[q * strides.col_stride];
-                for (x, &av) in acc.iter_mut().zip(column) {
-                    *x = av.mul_add(bv, *x);
-                }
-            }
+            accumulate(&mut acc, column, |q| b_row[q * strides.col_stride]);
         }
     }
     for (q, acc) in acc.iter().enumerate() {
         let at = (j + q) * m + i;
         c[at..at + ROWS].copy_from_slice(acc);
+    }
+}
+
+/// One step of the inner index: `acc[q] += column · B(p, j + q)` for each of the block's
+/// columns, with `b_entry(q)` giving B(p, j + q).
+#[inline(always)]
+fn accumulate<const ROWS: usize, const COLS: usize>(
+    acc: &mut [[f64; ROWS]; COLS],
+    column: &[f64; ROWS],
+    b_entry: impl Fn(usize) -> f64,
+) {
+    for (q, acc) in acc.iter_mut().enumerate() {
+        let bv = b_entry(q);
+        for (x, &av) in acc.iter_mut().zip(column) {
+            *x = av.mul_add(bv, *x);
+        }
     }
 }
 
