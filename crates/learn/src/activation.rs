@@ -59,22 +59,6 @@ impl Activation {
         }
     }
 
-    /// Adds `bias` to every column of the column-major `zs` (`bias.len()` rows) and
-    /// applies the activation, in one pass: the same arithmetic, element by element, as
-    /// adding the bias and then calling [`Activation::apply_in_place`].
-    pub fn add_bias_and_apply(self, zs: &mut [f64], bias: &[f64]) {
-        match self {
-            Activation::Sigmoid => {
-                add_bias(zs, bias);
-                sigmoid_in_place(zs);
-            }
-            Activation::Tanh | Activation::Relu => {
-                add_bias(zs, bias);
-                self.apply_in_place(zs);
-            }
-        }
-    }
-
     /// Multiplies each back-propagated `delta` by the activation's derivative, written in
     /// terms of the activation's output `a` (σ' = a(1 − a), tanh' = 1 − a², relu' = 1
     /// where a > 0, else 0), so the forward pass need not keep the pre-activations.
@@ -109,28 +93,9 @@ fn sigmoid_in_place(zs: &mut [f64]) {
 }
 
 #[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
-fn bias_sigmoid_in_place(zs: &mut [f64], bias: &[f64]) {
-    for col in zs.chunks_exact_mut(bias.len()) {
-        for (z, &b) in col.iter_mut().zip(bias) {
-            *z = 1.0 / (1.0 + exp_fast(-(*z + b)));
-        }
-    }
-}
-
-#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
 fn relu_in_place(zs: &mut [f64]) {
     for z in zs {
         *z = if *z > 0.0 { *z } else { 0.0 };
-    }
-}
-
-/// Adds `bias` to every column of the column-major `zs` (`bias.len()` rows).
-#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
-pub(crate) fn add_bias(zs: &mut [f64], bias: &[f64]) {
-    for col in zs.chunks_exact_mut(bias.len()) {
-        for (z, &b) in col.iter_mut().zip(bias) {
-            *z += b;
-        }
     }
 }
 
@@ -272,7 +237,8 @@ mod tests {
                 );
             }
             let mut b = zs[..n].to_vec();
-            act.add_bias_and_apply(&mut b, &bias);
+            crate::mlp::add_bias(&mut b, &bias);
+            act.apply_in_place(&mut b);
             for (k, (&z, &bi)) in zs.iter().zip(&b).enumerate() {
                 let expected = act.apply(z + bias[k % bias.len()]);
                 assert_eq!(

@@ -34,7 +34,7 @@
 //! network can predict from many threads, each with its own scratch; it runs in chunks of
 //! [`PREDICT_CHUNK`] rows so the scratch stays small and in cache.
 
-use crate::activation::{Activation, add_bias};
+use crate::activation::Activation;
 use crate::error::{LearnError, Result};
 use crate::product::{Strides, multiply};
 use nalgebra::{DMatrix, DVector};
@@ -499,6 +499,16 @@ impl Mlp {
     }
 }
 
+/// Adds `bias` to every column of the column-major `zs` (`bias.len()` rows).
+#[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
+pub(crate) fn add_bias(zs: &mut [f64], bias: &[f64]) {
+    for col in zs.chunks_exact_mut(bias.len()) {
+        for (z, &b) in col.iter_mut().zip(bias) {
+            *z += b;
+        }
+    }
+}
+
 /// `y += c x`, element by element.
 #[multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2"))]
 fn add_scaled(y: &mut [f64], c: f64, x: &[f64]) {
@@ -736,11 +746,9 @@ fn forward(
         } else {
             product(&layer.weights, &done[l - 1][..cols * n], n, z);
         }
-        let b = layer.bias.as_slice();
+        add_bias(z, layer.bias.as_slice());
         if l < last {
-            act.add_bias_and_apply(z, b);
-        } else {
-            add_bias(z, b);
+            act.apply_in_place(z);
         }
     }
 }
