@@ -524,3 +524,29 @@ fn wide_beams_plan_the_same_on_every_thread_count() {
         }
     }
 }
+
+/// A planner keeps its buffers from plan to plan (and a layer's groups beyond the current
+/// layer's, with their stale lists): planning wide, narrow and wide problems in turn with
+/// one planner must give what fresh planners give, in both modes and on 1 and 2 threads.
+#[test]
+fn a_reused_planner_plans_as_a_fresh_one() {
+    let wide = wide_instance(4, 0.05, 2.0, 4);
+    let narrow = wide_instance(9, 0.0, 0.0, 2);
+    let longer = wide_instance(3, 0.0, 2.0, 5);
+    for mode in [EXACT, PlanMode::Pruned { beam_width: 300 }] {
+        for threads in [1, 2] {
+            with_threads(threads, || {
+                let mut reused = InfoPlanner::new(mode);
+                for (k, i) in [&wide, &narrow, &longer, &narrow, &wide].iter().enumerate() {
+                    let again = reused.plan(&problem(i, &i.score)).unwrap();
+                    let fresh = InfoPlanner::new(mode).plan(&problem(i, &i.score)).unwrap();
+                    let what = format!("{mode:?}, {threads} threads, problem {k}");
+                    assert_eq!(again.infos, fresh.infos, "{what}");
+                    assert_eq!(again.score.to_bits(), fresh.score.to_bits(), "{what}");
+                    assert_eq!(again.stats.nodes, fresh.stats.nodes, "{what}");
+                    assert_eq!(again.stats.merged, fresh.stats.merged, "{what}");
+                }
+            });
+        }
+    }
+}

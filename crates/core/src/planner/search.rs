@@ -43,8 +43,10 @@ pub struct InfoPlanner {
     current: Layer,
     next: Layer,
     counts: Vec<(usize, u64, u64)>,
-    /// Per group of nodes, its candidates in order.
+    /// Per group of nodes, its candidates in order: the first `layer_groups` are this
+    /// layer's.
     groups: Vec<GroupOrder>,
+    layer_groups: usize,
     walker: WalkBuffers,
     /// τ_{B_A} marginals and ranks of this layer, and the marginals of the one before
     /// (whose edges built this one).
@@ -72,6 +74,7 @@ impl InfoPlanner {
             next: Layer::default(),
             counts: Vec::new(),
             groups: Vec::new(),
+            layer_groups: 0,
             walker: WalkBuffers::default(),
             ranking: Ranking::default(),
             scratch: None,
@@ -283,7 +286,13 @@ impl InfoPlanner {
             let head = (!exact).then(|| (2 * limit).div_ceil(n_groups).max(16));
 
             self.counts.resize(n_nodes, (0, 0, 0));
-            self.groups.resize_with(n_groups, GroupOrder::default);
+            // Never shrunk: a layer with fewer groups (the first ones of every plan) would
+            // drop the others' lists, which the large layers would then grow again page by
+            // page.
+            if self.groups.len() < n_groups {
+                self.groups.resize_with(n_groups, GroupOrder::default);
+            }
+            self.layer_groups = n_groups;
             let origins = t.checked_sub(1).map(|s| self.layers_back[s].as_slice());
             self.current.size_for(n_nodes, width, entropy_rows);
             let nodes = NodeBuilder {
@@ -369,7 +378,7 @@ impl InfoPlanner {
             };
             let works = GroupWork::split(
                 &mut self.counts[..n_nodes],
-                &mut self.groups,
+                &mut self.groups[..n_groups],
                 &mut self.current,
                 group_nodes,
                 (width, entropy_rows),
@@ -385,7 +394,7 @@ impl InfoPlanner {
                 share_groups(works, scratch, &self.helper_scratch, &layout, &run_group);
                 if sharded {
                     self.shards.resize_with(SHARDS, Shard::default);
-                    let lists: Vec<_> = self.groups.iter().map(|g| &g.hashed).collect();
+                    let lists: Vec<_> = self.groups[..n_groups].iter().map(|g| &g.hashed).collect();
                     let builder = NodeBuilder {
                         layout: &layout,
                         forward: problem.forward,
@@ -509,7 +518,7 @@ impl InfoPlanner {
             let jobs = vec![
                 SelectJob::Walk {
                     buffers: &mut self.walker,
-                    groups: &mut self.groups,
+                    groups: &mut self.groups[..self.layer_groups],
                     next: &mut self.next,
                     stats: &mut *stats,
                 },
@@ -552,7 +561,7 @@ impl InfoPlanner {
         }
         walk_layer(
             &mut self.walker,
-            &mut self.groups,
+            &mut self.groups[..self.layer_groups],
             &mut self.next,
             &input,
             stats,
