@@ -41,18 +41,39 @@ pub(crate) struct ShardedList {
     pub list: Vec<HashedEntry>,
     /// Where each shard's run ends in `list`.
     ends: Vec<u32>,
+    /// The counting sort's other buffer.
+    spare: Vec<HashedEntry>,
 }
 
 impl ShardedList {
-    /// Orders the list by shard, then key, and finds each shard's run.
+    /// Orders the list by shard, then key, and finds each shard's run: a counting sort by
+    /// shard, then each run by key (keys are unique, so the order is the same as one sort
+    /// by both).
     pub(crate) fn prepare(&mut self) {
-        self.list
-            .sort_unstable_by_key(|e| (shard_of(e.hash), e.key));
+        let mut starts = [0u32; SHARDS];
+        for e in &self.list {
+            starts[shard_of(e.hash)] += 1;
+        }
         self.ends.clear();
         let mut at = 0;
-        for s in 0..SHARDS {
-            at += self.list[at..].partition_point(|e| shard_of(e.hash) == s);
-            self.ends.push(at as u32);
+        for start in &mut starts {
+            let count = *start;
+            *start = at;
+            at += count;
+            self.ends.push(at);
+        }
+        self.spare.clear();
+        self.spare.resize(self.list.len(), HashedEntry::default());
+        for e in &self.list {
+            let start = &mut starts[shard_of(e.hash)];
+            self.spare[*start as usize] = *e;
+            *start += 1;
+        }
+        std::mem::swap(&mut self.list, &mut self.spare);
+        let mut from = 0;
+        for &end in &self.ends {
+            self.list[from..end as usize].sort_unstable_by_key(|e| e.key);
+            from = end as usize;
         }
     }
 
@@ -105,7 +126,9 @@ impl Shard {
         for group in ctx.groups {
             self.entries.extend_from_slice(group.shard(s));
         }
-        self.entries.sort_unstable_by_key(|e| e.key);
+        // Each group's run is already in key order: the stable sort finds the runs and
+        // merges them (keys are unique, so any sort gives this order).
+        self.entries.sort_by_key(|e| e.key);
         self.survivors.clear();
         self.seen.clear();
         self.merged = 0;
@@ -269,23 +292,31 @@ mod tests {
     #[test]
     fn a_sharded_list_finds_every_shards_run_in_key_order() {
         let mut list = ShardedList::default();
-        for i in 0..1000u64 {
-            let hash = i.wrapping_mul(0x9e37_79b9_7f4a_7c15);
-            list.list.push(HashedEntry {
-                key: ((1000 - i) as u128) << 32,
-                total: 0.0,
-                hash,
-            });
+        // Filled and prepared again with fewer entries: the buffers are reused.
+        for (n, seed) in [(1000u64, 1u64), (37, 5)] {
+            list.list.clear();
+            for i in 0..n {
+                let hash = (i ^ seed).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+                list.list.push(HashedEntry {
+                    key: ((n - i) as u128) << 32,
+                    total: i as f64,
+                    hash,
+                });
+            }
+            list.prepare();
+            let mut seen = 0;
+            for s in 0..SHARDS {
+                let run = list.shard(s);
+                assert!(run.iter().all(|e| shard_of(e.hash) == s));
+                assert!(run.windows(2).all(|w| w[0].key < w[1].key));
+                assert!(
+                    run.iter()
+                        .all(|e| e.key == ((n - e.total as u64) as u128) << 32)
+                );
+                seen += run.len();
+            }
+            assert_eq!(seen as u64, n);
         }
-        list.prepare();
-        let mut seen = 0;
-        for s in 0..SHARDS {
-            let run = list.shard(s);
-            assert!(run.iter().all(|e| shard_of(e.hash) == s));
-            assert!(run.windows(2).all(|w| w[0].key < w[1].key));
-            seen += run.len();
-        }
-        assert_eq!(seen, 1000);
         assert!(ShardedList::default().shard(3).is_empty());
     }
 }
