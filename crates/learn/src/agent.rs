@@ -27,6 +27,7 @@
 //! from a ChaCha8 stream seeded from [`LearningAgent::new`]'s seed, so one seed gives one
 //! run, whatever the thread count.
 
+use crate::cache::{PredictionCache, next_network_id};
 use crate::error::{LearnError, Result};
 use crate::features::FeatureSpec;
 use crate::learned_score::{LearnedScore, LearnedScoreConfig};
@@ -222,6 +223,8 @@ fn fold(entries: &[f64], n: usize, values: usize, out: &mut [f64]) {
 #[derive(Debug, Clone)]
 pub struct FoldedScore {
     mlp: Mlp,
+    /// The network's identity for the prediction cache.
+    network: u64,
     input: Input,
     scale: f64,
     null_score: f64,
@@ -235,6 +238,7 @@ struct FoldScratch {
     picked: Vec<usize>,
     pred: Vec<f64>,
     mlp: Scratch,
+    cache: PredictionCache,
 }
 
 thread_local! {
@@ -290,7 +294,13 @@ impl Score for FoldedScore {
                 self.input.write(&step, &mut s.entries, row);
             }
             s.pred.resize(k, 0.0);
-            self.mlp.predict_batch(&s.rows, &mut s.pred, &mut s.mlp);
+            s.cache.predict(
+                (&self.mlp, self.network),
+                &s.rows,
+                w,
+                &mut s.pred,
+                &mut s.mlp,
+            );
             for (&r, &p) in s.picked.iter().zip(&s.pred) {
                 out[r] = self.scale * p;
             }
@@ -487,6 +497,7 @@ impl LearningAgent {
             }
             Input::Folded { .. } => AgentScore::Folded(FoldedScore {
                 mlp: self.mlp.clone(),
+                network: next_network_id(),
                 input: self.input,
                 scale: self.scale,
                 null_score: self.null_score,

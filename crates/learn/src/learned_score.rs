@@ -19,6 +19,7 @@
 //! planner's rayon workers call it concurrently). [`Score::score_batch`] builds the
 //! feature rows of all non-null steps and runs one batched forward pass over them.
 
+use crate::cache::{PredictionCache, next_network_id};
 use crate::error::{LearnError, Result};
 use crate::features::FeatureSpec;
 use crate::mlp::{Mlp, Scratch};
@@ -65,6 +66,8 @@ impl LearnedScoreConfig {
 #[derive(Debug, Clone)]
 pub struct LearnedScore {
     mlp: Mlp,
+    /// The network's identity for the prediction cache.
+    network: u64,
     features: FeatureSpec,
     config: LearnedScoreConfig,
 }
@@ -76,6 +79,7 @@ struct ThreadScratch {
     picked: Vec<usize>,
     pred: Vec<f64>,
     mlp: Scratch,
+    cache: PredictionCache,
 }
 
 thread_local! {
@@ -106,6 +110,7 @@ impl LearnedScore {
         }
         Ok(Self {
             mlp,
+            network: next_network_id(),
             features,
             config,
         })
@@ -195,7 +200,13 @@ impl Score for LearnedScore {
                 );
             }
             s.pred.resize(k, 0.0);
-            self.mlp.predict_batch(&s.rows, &mut s.pred, &mut s.mlp);
+            s.cache.predict(
+                (&self.mlp, self.network),
+                &s.rows,
+                w,
+                &mut s.pred,
+                &mut s.mlp,
+            );
             for (&r, &p) in s.picked.iter().zip(&s.pred) {
                 out[r] = p;
             }

@@ -53,6 +53,7 @@
 
 pub mod activation;
 pub mod agent;
+mod cache;
 mod error;
 pub mod features;
 pub mod learned_score;
