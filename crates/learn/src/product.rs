@@ -146,9 +146,10 @@ fn block<const ROWS: usize, const COLS: usize>(
     c: &mut [f64],
 ) {
     let mut acc = [[0.0f64; ROWS]; COLS];
-    // A's block, column after column (the last chunk is m − i ≥ ROWS long).
-    let a_columns = a[i..i + (k - 1) * m + ROWS].chunks(m).map(|column| {
-        let column: &[f64; ROWS] = column[..ROWS].try_into().expect("ROWS entries");
+    // A's block, column after column: whole columns in exact chunks (the block's bounds
+    // do not change along the inner index).
+    let a_columns = a[..k * m].chunks_exact(m).map(|column| {
+        let column: &[f64; ROWS] = column[i..i + ROWS].try_into().expect("ROWS entries");
         column
     });
     if strides.row_stride == 1 {
