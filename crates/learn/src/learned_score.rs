@@ -17,7 +17,10 @@
 //! [`LearnedScore`] is `Send + Sync`: the network is read-only, and each thread keeps its
 //! own feature and activation buffers in a thread-local, reused across calls (the
 //! planner's rayon workers call it concurrently). [`Score::score_batch`] builds the
-//! feature rows of all non-null steps and runs one batched forward pass over them.
+//! feature rows of all non-null steps and runs one batched forward pass over those this
+//! thread has not yet predicted with this network; the others' predictions are remembered,
+//! keyed by the row's bits, and are exactly what the network would return (a row's
+//! prediction does not depend on its batch).
 
 use crate::cache::{PredictionCache, next_network_id};
 use crate::error::{LearnError, Result};
