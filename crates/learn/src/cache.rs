@@ -10,7 +10,7 @@
 use crate::mlp::{Mlp, Scratch};
 use std::collections::HashMap;
 use std::collections::hash_map::Entry;
-use std::hash::{BuildHasher, Hasher};
+use std::hash::{BuildHasherDefault, Hasher};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 /// A fresh identity for a network whose predictions may be remembered: a score that
@@ -31,7 +31,7 @@ pub(crate) struct PredictionCache {
     network: u64,
     width: usize,
     /// Row hash → slot, for the first row seen with that hash.
-    index: HashMap<u64, u32, FixedState>,
+    index: HashMap<u64, u32, BuildHasherDefault<IdentityHasher>>,
     /// Slot s's row bits at `s * width`.
     rows: Vec<u64>,
     values: Vec<f64>,
@@ -43,19 +43,9 @@ pub(crate) struct PredictionCache {
     predicted: Vec<f64>,
 }
 
-/// A fixed hasher (`HashMap`'s default is seeded at random): the cache's contents never
-/// affect results, but a fixed state keeps its speed the same from run to run.
-#[derive(Default, Clone, Copy)]
-struct FixedState;
-
-impl BuildHasher for FixedState {
-    type Hasher = IdentityHasher;
-    fn build_hasher(&self) -> IdentityHasher {
-        IdentityHasher(0)
-    }
-}
-
-/// The keys are already hashes.
+/// The index's keys are hashes already: its hasher passes them through. (A fixed hasher,
+/// where `HashMap`'s default is seeded at random: the contents never affect results, and a
+/// fixed one keeps the speed the same from run to run.)
 #[derive(Default)]
 struct IdentityHasher(u64);
 

@@ -43,10 +43,8 @@ pub struct InfoPlanner {
     current: Layer,
     next: Layer,
     counts: Vec<(usize, u64, u64)>,
-    /// Per group of nodes, its candidates in order: the first `layer_groups` are this
-    /// layer's.
+    /// Per group of nodes, its candidates in order; a layer uses the first of them.
     groups: Vec<GroupOrder>,
-    layer_groups: usize,
     walker: WalkBuffers,
     /// τ_{B_A} marginals and ranks of this layer, and the marginals of the one before
     /// (whose edges built this one).
@@ -74,7 +72,6 @@ impl InfoPlanner {
             next: Layer::default(),
             counts: Vec::new(),
             groups: Vec::new(),
-            layer_groups: 0,
             walker: WalkBuffers::default(),
             ranking: Ranking::default(),
             scratch: None,
@@ -292,7 +289,6 @@ impl InfoPlanner {
             if self.groups.len() < n_groups {
                 self.groups.resize_with(n_groups, GroupOrder::default);
             }
-            self.layer_groups = n_groups;
             let origins = t.checked_sub(1).map(|s| self.layers_back[s].as_slice());
             self.current.size_for(n_nodes, width, entropy_rows);
             let nodes = NodeBuilder {
@@ -443,7 +439,7 @@ impl InfoPlanner {
                     &layout,
                     problem,
                     walk,
-                    (candidates_total, t),
+                    (candidates_total, t, n_groups),
                     &mut stats,
                     warm,
                 )?
@@ -489,7 +485,7 @@ impl InfoPlanner {
         layout: &Layout,
         problem: &PlanProblem<'_>,
         walk: Walk,
-        (candidates_total, t): (u64, usize),
+        (candidates_total, t, n_groups): (u64, usize, usize),
         stats: &mut PlanStats,
         warm: Option<&WarmPool>,
     ) -> Result<Vec<(u32, u32)>> {
@@ -518,7 +514,7 @@ impl InfoPlanner {
             let jobs = vec![
                 SelectJob::Walk {
                     buffers: &mut self.walker,
-                    groups: &mut self.groups[..self.layer_groups],
+                    groups: &mut self.groups[..n_groups],
                     next: &mut self.next,
                     stats: &mut *stats,
                 },
@@ -561,7 +557,7 @@ impl InfoPlanner {
         }
         walk_layer(
             &mut self.walker,
-            &mut self.groups[..self.layer_groups],
+            &mut self.groups[..n_groups],
             &mut self.next,
             &input,
             stats,
