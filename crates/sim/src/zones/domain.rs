@@ -248,7 +248,7 @@ impl Domain for ZonesDomain {
     fn human_facing(&self, belief: &ZonesBelief) -> FactoredBelief {
         let mut flat = Vec::with_capacity(self.layout.len());
         for o in 0..belief.n_objects() {
-            flat.extend(belief.zone_masses(o));
+            belief.extend_with_zone_masses(o, &mut flat);
         }
         FactoredBelief::from_flat(self.layout.clone(), flat, "zones agent belief")
             .expect("particle weights are kept normalized")

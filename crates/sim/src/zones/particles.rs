@@ -50,7 +50,7 @@ use crate::zones::scene::{Cone, Scene, V3};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
 use std::fmt;
 use std::sync::Arc;
 
@@ -90,35 +90,47 @@ pub struct ZonesBelief {
     zones: Vec<u16>,
     recovered: Vec<bool>,
     history: Vec<Arc<EvidenceRecord>>,
-    estimates: EstimateCache,
+    cache: ObjectCache,
 }
 
-/// Per object, the mode estimate of its current particles, computed on first use: the
-/// acting planner and every prediction along τ ask for it, mostly of objects whose particles
-/// did not change. Every update that changes an object's particles clears its entry.
+/// Per object, functions of its current particles computed on first use: the mode estimate
+/// (the acting planner and every prediction along τ ask for it, mostly of objects whose
+/// particles did not change) and the zone masses (every predicted step of τ projects the
+/// belief onto the human-facing factors). Every update that changes an object's particles
+/// clears its entries.
 #[derive(Clone, Default)]
-struct EstimateCache(Vec<Cell<Option<ObjectEstimate>>>);
+struct ObjectCache {
+    estimates: Vec<Cell<Option<ObjectEstimate>>>,
+    /// Per object, its `n_zones` masses, valid when `masses_valid[o]`.
+    masses: RefCell<Vec<f64>>,
+    masses_valid: Vec<Cell<bool>>,
+}
 
-impl EstimateCache {
-    fn new(n_objects: usize) -> Self {
-        Self(vec![Cell::new(None); n_objects])
+impl ObjectCache {
+    fn new(n_objects: usize, n_zones: usize) -> Self {
+        Self {
+            estimates: vec![Cell::new(None); n_objects],
+            masses: RefCell::new(vec![0.0; n_objects * n_zones]),
+            masses_valid: vec![Cell::new(false); n_objects],
+        }
     }
 
     fn clear(&self, o: usize) {
-        self.0[o].set(None);
+        self.estimates[o].set(None);
+        self.masses_valid[o].set(false);
     }
 }
 
 /// The cache holds a function of the particles, so it never makes two beliefs differ.
-impl PartialEq for EstimateCache {
+impl PartialEq for ObjectCache {
     fn eq(&self, _: &Self) -> bool {
         true
     }
 }
 
-impl fmt::Debug for EstimateCache {
+impl fmt::Debug for ObjectCache {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str("EstimateCache")
+        f.write_str("ObjectCache")
     }
 }
 
@@ -173,7 +185,7 @@ impl ZonesBelief {
             zones: Vec::with_capacity(total),
             recovered: vec![false; n_objects],
             history: Vec::new(),
-            estimates: EstimateCache::new(n_objects),
+            cache: ObjectCache::new(n_objects, scene.n_zones()),
         };
         for _ in 0..total {
             let (zone, x, y) = scene.sample_uniform(rng);
@@ -223,16 +235,30 @@ impl ZonesBelief {
 
     /// Per zone, the particle mass of object `o` on that table: B_A(In(o, z)).
     pub fn zone_masses(&self, o: usize) -> Vec<f64> {
-        let mut m = vec![0.0; self.n_zones];
-        let p = self.particles(o);
-        for (w, &z) in p.weights.iter().zip(p.zones) {
-            m[z as usize] += w;
-        }
-        let s: f64 = m.iter().sum();
-        for x in &mut m {
-            *x /= s;
-        }
+        let mut m = Vec::with_capacity(self.n_zones);
+        self.extend_with_zone_masses(o, &mut m);
         m
+    }
+
+    /// Appends [`ZonesBelief::zone_masses`] of object `o` to `out`, from the cache when its
+    /// particles have not changed since they were last summed.
+    pub fn extend_with_zone_masses(&self, o: usize, out: &mut Vec<f64>) {
+        let range = o * self.n_zones..(o + 1) * self.n_zones;
+        let mut cached = self.cache.masses.borrow_mut();
+        if !self.cache.masses_valid[o].get() {
+            let m = &mut cached[range.clone()];
+            m.fill(0.0);
+            let p = self.particles(o);
+            for (w, &z) in p.weights.iter().zip(p.zones) {
+                m[z as usize] += w;
+            }
+            let s: f64 = m.iter().sum();
+            for x in m.iter_mut() {
+                *x /= s;
+            }
+            self.cache.masses_valid[o].set(true);
+        }
+        out.extend_from_slice(&cached[range]);
     }
 
     /// The negative-evidence records so far.
@@ -375,7 +401,7 @@ impl ParticleFilter {
                     return;
                 }
                 b.recovered[o] = true;
-                b.estimates.clear(o);
+                b.cache.clear(o);
                 let (zone, _, _) = scene.snap(r.position_m[0], r.position_m[1]);
                 let range = o * b.n..(o + 1) * b.n;
                 let w = 1.0 / b.n as f64;
@@ -405,7 +431,7 @@ impl ParticleFilter {
     }
 
     fn positive(&mut self, scene: &Scene, b: &mut ZonesBelief, o: usize, y: V3) {
-        b.estimates.clear(o);
+        b.cache.clear(o);
         let n = b.n;
         let r = o * n..(o + 1) * n;
         let inv = 1.0 / (2.0 * self.sigma_m * self.sigma_m);
@@ -463,7 +489,7 @@ impl ParticleFilter {
         if !changed {
             return;
         }
-        b.estimates.clear(o);
+        b.cache.clear(o);
         for w in &mut b.weights[o * n..(o + 1) * n] {
             *w /= total;
         }
@@ -584,11 +610,11 @@ impl ParticleFilter {
 
     /// The mode estimate of object `o` (see [`ObjectEstimate`]).
     pub(crate) fn estimate(&mut self, scene: &Scene, b: &ZonesBelief, o: usize) -> ObjectEstimate {
-        if let Some(e) = b.estimates.0[o].get() {
+        if let Some(e) = b.cache.estimates[o].get() {
             return e;
         }
         let e = self.compute_estimate(scene, b, o);
-        b.estimates.0[o].set(Some(e));
+        b.cache.estimates[o].set(Some(e));
         e
     }
 
@@ -686,10 +712,10 @@ mod tests {
     use crate::zones::observation::Detection;
     use rand::SeedableRng;
 
-    /// Every estimate the cache hands out equals one computed afresh from the particles,
-    /// through detections, negative evidence, resampling, re-seeding and recoveries.
+    /// Every estimate and zone mass the cache hands out equals one computed afresh from the
+    /// particles, through detections, negative evidence, resampling, re-seeding and recoveries.
     #[test]
-    fn cached_estimates_match_fresh_ones() {
+    fn cached_estimates_and_masses_match_fresh_ones() {
         let cfg = ZonesConfig::default();
         let scene = Scene::new(&cfg).unwrap();
         let mut filter = ParticleFilter::new(&cfg, ChaCha8Rng::seed_from_u64(3));
@@ -721,7 +747,38 @@ mod tests {
                 );
                 checked += 1;
             }
+            for o in 0..cfg.n_objects {
+                assert_eq!(
+                    b.zone_masses(o),
+                    fresh_zone_masses(&b, o),
+                    "step {step}, O{o}"
+                );
+            }
         }
         assert_eq!(checked, 60 * cfg.n_objects);
+        // A recovery moves every particle of one object: its cached masses must go.
+        let before = b.zone_masses(1);
+        let (zone, x, y) = std::iter::repeat_with(|| scene.sample_uniform(&mut rng))
+            .find(|&(zone, _, _)| before[zone] < 0.5)
+            .unwrap();
+        let recovered = RecoveredObject {
+            object: 1,
+            position_m: [x, y, scene.object_center_z_m],
+        };
+        filter.apply_recover(&scene, &mut b, Some(&recovered));
+        let after = b.zone_masses(1);
+        assert_eq!(after, fresh_zone_masses(&b, 1));
+        assert_eq!(after[zone], 1.0);
+    }
+
+    /// Zone masses summed afresh from the particles, as the uncached code did.
+    fn fresh_zone_masses(b: &ZonesBelief, o: usize) -> Vec<f64> {
+        let mut m = vec![0.0; b.n_zones];
+        let p = b.particles(o);
+        for (w, &z) in p.weights.iter().zip(p.zones) {
+            m[z as usize] += w;
+        }
+        let s: f64 = m.iter().sum();
+        m.iter().map(|x| x / s).collect()
     }
 }
