@@ -82,18 +82,12 @@ impl Table {
 
     /// World (x, y) to table coordinates (tangential u, radial v) about the top centre.
     pub fn to_local(&self, x: f64, y: f64) -> (f64, f64) {
-        let (dx, dy) = (x - self.top_center_m[0], y - self.top_center_m[1]);
-        let (t, r) = (self.tangential(), self.radial());
-        (dx * t[0] + dy * t[1], dx * r[0] + dy * r[1])
+        TableFrame::of(self).to_local(x, y)
     }
 
     /// Table coordinates (u, v) to world (x, y).
     pub fn to_world(&self, u: f64, v: f64) -> (f64, f64) {
-        let (t, r) = (self.tangential(), self.radial());
-        (
-            self.top_center_m[0] + u * t[0] + v * r[0],
-            self.top_center_m[1] + u * t[1] + v * r[1],
-        )
+        TableFrame::of(self).to_world(u, v)
     }
 
     /// Height of the top surface, metres.
@@ -108,6 +102,43 @@ impl Table {
             let (x, y) = self.to_world(u, v);
             [x, y, z]
         })
+    }
+}
+
+/// A table's frame in the ground plane, its sines and cosines computed once: snapping and
+/// clamping particles (every resampling) would otherwise recompute them per table per call.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct TableFrame {
+    center: [f64; 2],
+    tangential: [f64; 2],
+    radial: [f64; 2],
+}
+
+impl TableFrame {
+    pub(crate) fn of(t: &Table) -> Self {
+        Self {
+            center: [t.top_center_m[0], t.top_center_m[1]],
+            tangential: t.tangential(),
+            radial: t.radial(),
+        }
+    }
+
+    /// World (x, y) to table coordinates (tangential u, radial v) about the top centre.
+    #[inline]
+    pub(crate) fn to_local(self, x: f64, y: f64) -> (f64, f64) {
+        let (dx, dy) = (x - self.center[0], y - self.center[1]);
+        let (t, r) = (self.tangential, self.radial);
+        (dx * t[0] + dy * t[1], dx * r[0] + dy * r[1])
+    }
+
+    /// Table coordinates (u, v) to world (x, y).
+    #[inline]
+    pub(crate) fn to_world(self, u: f64, v: f64) -> (f64, f64) {
+        let (t, r) = (self.tangential, self.radial);
+        (
+            self.center[0] + u * t[0] + v * r[0],
+            self.center[1] + u * t[1] + v * r[1],
+        )
     }
 }
 
@@ -218,6 +249,9 @@ pub struct Scene {
     /// Per table, the poses whose view cone could reach some of it (a range test).
     #[serde(skip)]
     pub(crate) table_view_poses: Vec<Vec<u16>>,
+    /// Per table, its frame (from `tables`).
+    #[serde(skip)]
+    frames: Vec<TableFrame>,
 }
 
 impl Scene {
@@ -280,6 +314,7 @@ impl Scene {
                     .collect()
             })
             .collect();
+        let frames = tables.iter().map(TableFrame::of).collect();
         let scene = Self {
             tables,
             ring_radius_m,
@@ -290,6 +325,7 @@ impl Scene {
             view,
             reach,
             table_view_poses,
+            frames,
         };
         scene.check_coverage()?;
         Ok(scene)
@@ -345,7 +381,7 @@ impl Scene {
         let [su, sv] = self.support_half_m;
         let u = rng.random_range(-su..=su);
         let v = rng.random_range(-sv..=sv);
-        let (x, y) = self.tables[zone].to_world(u, v);
+        let (x, y) = self.frames[zone].to_world(u, v);
         (zone, x, y)
     }
 
@@ -353,7 +389,7 @@ impl Scene {
     /// nearest of those. Returns (zone, x, y).
     pub fn snap(&self, x: f64, y: f64) -> (usize, f64, f64) {
         let mut best = (0, x, y, f64::INFINITY);
-        for (k, t) in self.tables.iter().enumerate() {
+        for (k, t) in self.frames.iter().enumerate() {
             let (u, v) = t.to_local(x, y);
             let cu = u.clamp(-self.support_half_m[0], self.support_half_m[0]);
             let cv = v.clamp(-self.support_half_m[1], self.support_half_m[1]);
@@ -372,7 +408,7 @@ impl Scene {
     /// Clamp (x, y) onto table `zone`'s support region.
     #[inline]
     pub(crate) fn clamp_to(&self, zone: usize, x: f64, y: f64) -> (f64, f64) {
-        let t = &self.tables[zone];
+        let t = &self.frames[zone];
         let (u, v) = t.to_local(x, y);
         let cu = u.clamp(-self.support_half_m[0], self.support_half_m[0]);
         let cv = v.clamp(-self.support_half_m[1], self.support_half_m[1]);
@@ -385,7 +421,7 @@ impl Scene {
 
     /// The zone whose support region (grown by `margin_m`) contains (x, y), if any.
     pub fn zone_of(&self, x: f64, y: f64, margin_m: f64) -> Option<usize> {
-        self.tables.iter().position(|t| {
+        self.frames.iter().position(|t| {
             let (u, v) = t.to_local(x, y);
             u.abs() <= self.support_half_m[0] + margin_m
                 && v.abs() <= self.support_half_m[1] + margin_m
