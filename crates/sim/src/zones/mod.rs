@@ -22,6 +22,7 @@
 //! | [`world`] | the rapier world: placement, settling, detection, recovery |
 //! | [`observation`] | actions, observations, rewards |
 //! | [`particles`] | the agent's particle filters |
+//! | `histogram` | particles by grid cell, for the filters' mode estimates |
 //! | [`acting`] | acting plan, predictions, violations |
 //! | [`domain`] | [`ZonesDomain`], the [`Domain`](infogive_core::domain::Domain) |
 //!
@@ -51,6 +52,7 @@
 pub mod acting;
 pub mod config;
 pub mod domain;
+mod histogram;
 pub mod observation;
 pub mod particles;
 pub mod poses;

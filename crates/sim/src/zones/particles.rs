@@ -45,6 +45,7 @@
 //! the covered spots forever.
 
 use crate::zones::config::ZonesConfig;
+use crate::zones::histogram::{CellHistogram, cell_index};
 use crate::zones::observation::{DepthImage, DetectObservation, RecoveredObject};
 use crate::zones::scene::{Cone, Scene, V3};
 use rand::RngExt;
@@ -298,15 +299,8 @@ pub(crate) struct ParticleFilter {
     tmp: Vec<f64>,
     tmp_z: Vec<u16>,
     anc: Vec<usize>,
-    keys: Vec<(i64, i64, usize)>,
-    packed: Vec<u64>,
+    histogram: CellHistogram,
 }
-
-/// Bits of each cell coordinate (offset to be non-negative) and of the particle index in a
-/// packed histogram key: sorting one `u64` is several times cheaper than sorting a triple.
-const CELL_BITS: u32 = 21;
-const INDEX_BITS: u32 = 64 - 2 * CELL_BITS;
-const CELL_OFFSET: i64 = 1 << (CELL_BITS - 1);
 
 #[inline]
 fn visible(scene: &Scene, rec: &EvidenceRecord, half_size_m: f64, tol_m: f64, p: V3) -> bool {
@@ -344,8 +338,7 @@ impl ParticleFilter {
             tmp: Vec::new(),
             tmp_z: Vec::new(),
             anc: Vec::new(),
-            keys: Vec::new(),
-            packed: Vec::new(),
+            histogram: CellHistogram::default(),
         }
     }
 
@@ -618,71 +611,27 @@ impl ParticleFilter {
         e
     }
 
-    /// Sorts the histogram keys (cell x, cell y, particle), packed into `u64`s when they fit.
-    fn sort_keys(&mut self) {
-        let fits = self.keys.len() <= 1 << INDEX_BITS
-            && self
-                .keys
-                .iter()
-                .all(|&(x, y, _)| x.abs() < CELL_OFFSET && y.abs() < CELL_OFFSET);
-        if !fits {
-            self.keys.sort_unstable();
-            return;
-        }
-        self.packed.clear();
-        self.packed.extend(self.keys.iter().map(|&(x, y, i)| {
-            ((x + CELL_OFFSET) as u64) << (CELL_BITS + INDEX_BITS)
-                | ((y + CELL_OFFSET) as u64) << INDEX_BITS
-                | i as u64
-        }));
-        self.packed.sort_unstable();
-        let cell_mask = (1u64 << CELL_BITS) - 1;
-        let index_mask = (1u64 << INDEX_BITS) - 1;
-        for (key, &k) in self.keys.iter_mut().zip(&self.packed) {
-            *key = (
-                (k >> (CELL_BITS + INDEX_BITS)) as i64 - CELL_OFFSET,
-                ((k >> INDEX_BITS) & cell_mask) as i64 - CELL_OFFSET,
-                (k & index_mask) as usize,
-            );
-        }
-    }
-
     fn compute_estimate(&mut self, scene: &Scene, b: &ZonesBelief, o: usize) -> ObjectEstimate {
         let p = b.particles(o);
         let c = self.mode_cell_m;
-        self.keys.clear();
-        for i in 0..p.xs.len() {
-            self.keys.push((
-                (p.xs[i] / c).floor() as i64,
-                (p.ys[i] / c).floor() as i64,
-                i,
-            ));
-        }
-        self.sort_keys();
-        let mut best = (0i64, 0i64, -1.0f64);
-        let mut k = 0;
-        while k < self.keys.len() {
-            let (kx, ky, _) = self.keys[k];
-            let mut m = 0.0;
-            while k < self.keys.len() && self.keys[k].0 == kx && self.keys[k].1 == ky {
-                m += p.weights[self.keys[k].2];
-                k += 1;
-            }
-            if m > best.2 {
-                best = (kx, ky, m);
-            }
-        }
-        let (bx, by) = (best.0, best.1);
+        let cell_of = |i: usize| (cell_index(p.xs[i], c), cell_index(p.ys[i], c));
+        self.histogram
+            .build((0..p.xs.len()).map(cell_of), p.weights);
+        let (bx, by) = self.histogram.heaviest_cell().unwrap_or((0, 0));
         let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
         let mut heaviest = (0usize, -1.0f64);
-        for &(kx, ky, i) in &self.keys {
-            if (kx - bx).abs() <= 1 && (ky - by).abs() <= 1 {
-                let w = p.weights[i];
-                sx += w * p.xs[i];
-                sy += w * p.ys[i];
-                sw += w;
-                if w > heaviest.1 {
-                    heaviest = (i, w);
+        // The 3 × 3 cells around the heaviest, in (x, y) order, each cell's particles in
+        // index order.
+        for kx in bx.saturating_sub(1)..=bx.saturating_add(1) {
+            for ky in by.saturating_sub(1)..=by.saturating_add(1) {
+                for i in self.histogram.particles_in((kx, ky)) {
+                    let w = p.weights[i];
+                    sx += w * p.xs[i];
+                    sy += w * p.ys[i];
+                    sw += w;
+                    if w > heaviest.1 {
+                        heaviest = (i, w);
+                    }
                 }
             }
         }
