@@ -5,6 +5,7 @@ use crate::belief::Layout;
 use crate::entropy::neg_p_ln_p;
 use crate::human::{ForwardModel, IDENTITY_TOLERANCE, jeffrey_update};
 use crate::info::InfoSpace;
+use crate::planner::factor_memo::{FactorMemo, InfoOutcome};
 use crate::score::{EntropyScore, Score};
 
 /// Candidate key of null information; information j has key j + 1.
@@ -58,6 +59,8 @@ pub(crate) struct LayerContext<'a> {
     pub skip_penalized: bool,
     /// τ_{B_A}[t], flat.
     pub agent: &'a [f64],
+    /// This layer's [`next_layer_id`]: the workers' factor memos hold only its outcomes.
+    pub layer_id: u64,
 }
 
 impl LayerContext<'_> {
@@ -90,6 +93,8 @@ pub(crate) struct Scratch {
     /// Scratch for child hashes and merge checks.
     pub(crate) compare: Vec<f64>,
     x_ln_x: XLnXMemo,
+    factor_memo: FactorMemo,
+    pending_outcomes: Vec<InfoOutcome>,
 }
 
 impl Scratch {
@@ -134,6 +139,8 @@ impl Scratch {
             out: Vec::new(),
             compare: Vec::new(),
             x_ln_x: XLnXMemo::new(),
+            factor_memo: FactorMemo::default(),
+            pending_outcomes: Vec::new(),
         }
     }
 }
@@ -331,6 +338,8 @@ fn expand_entropy(
     let mut silent: Option<u32> = ctx.silent_outside;
     let threshold = es.params().threshold;
     let mut skipped = 0u64;
+    let mut memo = std::mem::take(&mut s.factor_memo);
+    memo.begin(ctx.layer_id);
     for k in ctx.factors() {
         if ctx.skip_below_threshold
             && s.factor_entropy[k] < threshold
@@ -341,49 +350,32 @@ fn expand_entropy(
             skipped += ctx.factor_infos[k].len() as u64;
             continue;
         }
-        for &j in &ctx.factor_infos[k] {
-            let j = j as usize;
-            let info = ctx.infos.get(j);
-            let base = layout.range(k).start;
-            let mut m = 0.0;
-            for &v in &info.values {
-                m += s.forwarded[base + v];
+        let range = layout.range(k);
+        let infos = &ctx.factor_infos[k];
+        let at = match memo.find(k, &s.forwarded[range.clone()]) {
+            Ok(at) => at,
+            Err(vacancy) => {
+                let mut pending = std::mem::take(&mut s.pending_outcomes);
+                pending.clear();
+                for &j in infos {
+                    pending.push(info_outcome(ctx, es, s, k, j as usize));
+                }
+                let at = memo.insert(vacancy, k, &s.forwarded[range], &pending);
+                s.pending_outcomes = pending;
+                at
             }
-            let q = ctx.marginals[j];
-            if (q - m).abs() <= IDENTITY_TOLERANCE {
-                silent = Some(silent.map_or(j as u32, |x| x.min(j as u32)));
+        };
+        let potential_before = ctx
+            .targets
+            .map_or(0.0, |t| potential(es, s.factor_entropy[k] - t[k]));
+        for (i, &j) in infos.iter().enumerate() {
+            let InfoOutcome::Changes {
+                factor_entropy,
+                potential_after,
+            } = memo.outcome(at, i)
+            else {
+                silent = Some(silent.map_or(j, |x| x.min(j)));
                 continue;
-            }
-            if s.factor_stamp[k] != s.stamp {
-                prepare_factor(es, w, layout, s, k);
-            }
-            let mut wh = 0.0;
-            let mut eh = 0.0;
-            for &v in &info.values {
-                wh += s.weighted[base + v];
-                eh += s.weighted_log[base + v];
-            }
-            let rest = s.factor_mass[k] - m;
-            let factor_entropy = if m > CLOSED_FORM_MIN_MASS && rest > CLOSED_FORM_MIN_MASS {
-                let alpha = q / m;
-                let beta = (1.0 - q) / rest;
-                let wn = s.factor_weighted[k] - wh;
-                let en = s.factor_weighted_log[k] - eh;
-                -es.weights().factor_weight(k)
-                    * (s.x_ln_x.get(alpha) * wh + alpha * eh + s.x_ln_x.get(beta) * wn + beta * en)
-            } else {
-                // A side without mass: the spread rule, computed directly.
-                let r = layout.range(k);
-                s.edge_factor.clear();
-                s.edge_factor.extend_from_slice(&s.forwarded[r.clone()]);
-                jeffrey_update(&mut s.edge_factor, ctx.infos.mask(j), q);
-                let wk = es.weights().factor(k);
-                es.weights().factor_weight(k)
-                    * s.edge_factor
-                        .iter()
-                        .zip(wk)
-                        .map(|(&p, &w)| w * neg_p_ln_p(p))
-                        .sum::<f64>()
             };
             let child_entropy = forwarded_entropy - s.factor_entropy[k] + factor_entropy;
             let gain = entropy_before - child_entropy;
@@ -392,22 +384,21 @@ fn expand_entropy(
                 skipped += 1;
                 continue;
             }
-            let h = match ctx.targets {
-                Some(t) => {
-                    h_forwarded - potential(es, s.factor_entropy[k] - t[k])
-                        + potential(es, factor_entropy - t[k])
-                }
-                None => 0.0,
+            let h = if ctx.targets.is_some() {
+                h_forwarded - potential_before + potential_after
+            } else {
+                0.0
             };
             edges += 1;
             push(
                 out,
                 g + es.of_gain(entropy_before - child_entropy, true, previous_given),
                 h,
-                j as u32 + 1,
+                j + 1,
             );
         }
     }
+    s.factor_memo = memo;
     if let Some(j) =
         silent.filter(|_| !ctx.skip_penalized || entropy_before - forwarded_entropy >= threshold)
     {
@@ -420,6 +411,65 @@ fn expand_entropy(
         );
     }
     (n, edges, skipped)
+}
+
+/// What information `j` on factor `k` does to the forwarded belief in `s` (see
+/// [`InfoOutcome`]); a function of the factor's values and the layer only.
+fn info_outcome(
+    ctx: &LayerContext<'_>,
+    es: &EntropyScore,
+    s: &mut Scratch,
+    k: usize,
+    j: usize,
+) -> InfoOutcome {
+    let layout = ctx.layout;
+    let info = ctx.infos.get(j);
+    let base = layout.range(k).start;
+    let mut m = 0.0;
+    for &v in &info.values {
+        m += s.forwarded[base + v];
+    }
+    let q = ctx.marginals[j];
+    if (q - m).abs() <= IDENTITY_TOLERANCE {
+        return InfoOutcome::Silent;
+    }
+    if s.factor_stamp[k] != s.stamp {
+        prepare_factor(es, es.weights().as_flat(), layout, s, k);
+    }
+    let mut wh = 0.0;
+    let mut eh = 0.0;
+    for &v in &info.values {
+        wh += s.weighted[base + v];
+        eh += s.weighted_log[base + v];
+    }
+    let rest = s.factor_mass[k] - m;
+    let factor_entropy = if m > CLOSED_FORM_MIN_MASS && rest > CLOSED_FORM_MIN_MASS {
+        let alpha = q / m;
+        let beta = (1.0 - q) / rest;
+        let wn = s.factor_weighted[k] - wh;
+        let en = s.factor_weighted_log[k] - eh;
+        -es.weights().factor_weight(k)
+            * (s.x_ln_x.get(alpha) * wh + alpha * eh + s.x_ln_x.get(beta) * wn + beta * en)
+    } else {
+        // A side without mass: the spread rule, computed directly.
+        let r = layout.range(k);
+        s.edge_factor.clear();
+        s.edge_factor.extend_from_slice(&s.forwarded[r.clone()]);
+        jeffrey_update(&mut s.edge_factor, ctx.infos.mask(j), q);
+        let wk = es.weights().factor(k);
+        es.weights().factor_weight(k)
+            * s.edge_factor
+                .iter()
+                .zip(wk)
+                .map(|(&p, &w)| w * neg_p_ln_p(p))
+                .sum::<f64>()
+    };
+    InfoOutcome::Changes {
+        factor_entropy,
+        potential_after: ctx
+            .targets
+            .map_or(0.0, |t| potential(es, factor_entropy - t[k])),
+    }
 }
 
 fn expand_generic(

@@ -25,6 +25,7 @@
 mod brute;
 mod dedup;
 mod expand;
+mod factor_memo;
 mod layer;
 mod order;
 mod ranking;

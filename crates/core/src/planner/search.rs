@@ -2,6 +2,7 @@
 
 use super::dedup::{DedupContext, HashedEntry, Numbering, SHARDS, Shard, split_numbering};
 use super::expand::{Candidate, LayerContext, NULL_KEY, Scratch, expand_node};
+use super::factor_memo::next_layer_id;
 use super::layer::{GroupWork, Layer, NodeBuilder, belief_hash, child_hash_of, factor_entropy};
 use super::order::{GroupOrder, order_key};
 use super::ranking::Ranking;
@@ -269,6 +270,7 @@ impl InfoPlanner {
                 skip_below_threshold: self.settled_skip && targets.is_some() && track_live,
                 skip_penalized: self.penalized_skip && entropy_form.is_some(),
                 agent: agent.as_flat(),
+                layer_id: next_layer_id(),
             };
             let n_nodes = self.current.len();
             // Small layers stay on this thread: handing them to the pool costs more than it saves.

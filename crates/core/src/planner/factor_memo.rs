@@ -1,0 +1,239 @@
+//! What every information on a factor does to a node whose factor holds given values, kept
+//! for the rest of the layer.
+//!
+//! With the weighted-entropy score an edge's outcome on its factor (does the information
+//! change the belief, and if so the factor's entropy afterwards and its optimistic
+//! estimate) depends only on the factor's values, the information and the layer (its
+//! marginals and targets). The nodes of a layer descend from few ancestors and share most
+//! factors' values: in a beam of 256 over the N = 6 grid sweep a (node, factor) pair finds
+//! its values already seen in the layer 45 times out of 46, in zones episodes 3 out of 4.
+//! Each worker keeps one memo; a hit skips the factor's sums and every information's
+//! arithmetic, and the node's own terms (its entropy, path score, history bit) are applied
+//! per edge as before, in the same order, so scores are bit for bit those computed afresh.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// A layer's identity, unique in the process: a memo filled in one layer is never read in
+/// another (its marginals and targets differ).
+pub(crate) fn next_layer_id() -> u64 {
+    static NEXT: AtomicU64 = AtomicU64::new(1);
+    NEXT.fetch_add(1, Ordering::Relaxed)
+}
+
+/// One information's outcome on its factor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum InfoOutcome {
+    /// Its marginal equals the human's: the belief does not change.
+    Silent,
+    /// The factor's weighted entropy after the update, and the optimistic estimate's term
+    /// for it (0 without targets).
+    Changes {
+        factor_entropy: f64,
+        potential_after: f64,
+    },
+}
+
+/// Past this many words the memo starts afresh (it is a cache: a miss only costs the
+/// arithmetic), so that a worker's memo stays a few megabytes at most.
+const MAX_WORDS: usize = 1 << 19;
+
+/// The stored form of [`InfoOutcome::Silent`]: a signalling NaN, which no arithmetic
+/// produces (x86 arithmetic returns quiet NaNs), so no computed entropy reads as it.
+const SILENT: u64 = 0x7FF0_0000_0000_0001;
+
+/// Open addressing over (factor, value bits). An entry is one run of words in `arena`, so a
+/// lookup reads a slot and then consecutive cache lines: `[hash, factor | len << 32, the
+/// values' bits..., (entropy bits, estimate bits) per information...]`. Slots carry a
+/// generation, so that starting a layer does not clear them.
+#[derive(Debug, Default)]
+pub(crate) struct FactorMemo {
+    layer: u64,
+    generation: u32,
+    /// (generation, start of the entry in `arena`); a slot of another generation is empty.
+    slots: Vec<(u32, u32)>,
+    entries: usize,
+    arena: Vec<u64>,
+}
+
+/// Where a missing key goes, from [`FactorMemo::find`].
+#[derive(Debug)]
+pub(crate) struct Vacancy {
+    slot: usize,
+    hash: u64,
+}
+
+fn hash_of(factor: usize, values: &[f64]) -> u64 {
+    let mut h = (factor as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    for v in values {
+        h = (h ^ v.to_bits()).wrapping_mul(0xFF51_AFD7_ED55_8CCD);
+        h ^= h >> 29;
+    }
+    h
+}
+
+impl FactorMemo {
+    /// Readies the memo for layer `layer`: entries of any other layer are dropped.
+    pub(crate) fn begin(&mut self, layer: u64) {
+        if self.layer != layer {
+            self.layer = layer;
+            self.forget();
+        }
+    }
+
+    fn forget(&mut self) {
+        self.entries = 0;
+        self.arena.clear();
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            self.slots.fill((0, 0));
+            self.generation = 1;
+        }
+        if self.slots.is_empty() {
+            self.slots.resize(1024, (0, 0));
+        }
+    }
+
+    /// The start of the outcomes stored for `factor` holding `values`, or where to insert
+    /// them.
+    #[inline]
+    pub(crate) fn find(&self, factor: usize, values: &[f64]) -> Result<usize, Vacancy> {
+        let hash = hash_of(factor, values);
+        let mask = self.slots.len() - 1;
+        let mut slot = (hash >> 32) as usize & mask;
+        let tag = factor as u64 | (values.len() as u64) << 32;
+        loop {
+            let (generation, at) = self.slots[slot];
+            if generation != self.generation {
+                return Err(Vacancy { slot, hash });
+            }
+            let at = at as usize;
+            if self.arena[at] == hash && self.arena[at + 1] == tag {
+                let stored = &self.arena[at + 2..at + 2 + values.len()];
+                if stored.iter().zip(values).all(|(&s, v)| s == v.to_bits()) {
+                    return Ok(at + 2 + values.len());
+                }
+            }
+            slot = (slot + 1) & mask;
+        }
+    }
+
+    /// Stores `factor` holding `values` with `outcomes` (one per information of the
+    /// factor, in order); returns where they start.
+    pub(crate) fn insert(
+        &mut self,
+        vacancy: Vacancy,
+        factor: usize,
+        values: &[f64],
+        outcomes: &[InfoOutcome],
+    ) -> usize {
+        let mut slot = vacancy.slot;
+        if self.arena.len() >= MAX_WORDS {
+            self.forget();
+            slot = self.vacant_slot(vacancy.hash);
+        } else if 2 * (self.entries + 1) > self.slots.len() {
+            self.grow();
+            slot = self.vacant_slot(vacancy.hash);
+        }
+        let at = self.arena.len();
+        self.arena.push(vacancy.hash);
+        self.arena.push(factor as u64 | (values.len() as u64) << 32);
+        self.arena.extend(values.iter().map(|v| v.to_bits()));
+        for o in outcomes {
+            match *o {
+                InfoOutcome::Silent => self.arena.extend([SILENT, 0]),
+                InfoOutcome::Changes {
+                    factor_entropy,
+                    potential_after,
+                } => {
+                    debug_assert_ne!(factor_entropy.to_bits(), SILENT);
+                    self.arena
+                        .extend([factor_entropy.to_bits(), potential_after.to_bits()]);
+                }
+            }
+        }
+        self.slots[slot] = (self.generation, at as u32);
+        self.entries += 1;
+        at + 2 + values.len()
+    }
+
+    /// Outcome `i` of the outcomes stored from `at`.
+    #[inline]
+    pub(crate) fn outcome(&self, at: usize, i: usize) -> InfoOutcome {
+        let entropy = self.arena[at + 2 * i];
+        if entropy == SILENT {
+            InfoOutcome::Silent
+        } else {
+            InfoOutcome::Changes {
+                factor_entropy: f64::from_bits(entropy),
+                potential_after: f64::from_bits(self.arena[at + 2 * i + 1]),
+            }
+        }
+    }
+
+    fn vacant_slot(&self, hash: u64) -> usize {
+        let mask = self.slots.len() - 1;
+        let mut slot = (hash >> 32) as usize & mask;
+        while self.slots[slot].0 == self.generation {
+            slot = (slot + 1) & mask;
+        }
+        slot
+    }
+
+    fn grow(&mut self) {
+        let size = 2 * self.slots.len();
+        let live: Vec<u32> = self
+            .slots
+            .iter()
+            .filter(|s| s.0 == self.generation)
+            .map(|s| s.1)
+            .collect();
+        self.slots.clear();
+        self.slots.resize(size, (0, 0));
+        for at in live {
+            let slot = self.vacant_slot(self.arena[at as usize]);
+            self.slots[slot] = (self.generation, at);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn changes(x: f64) -> InfoOutcome {
+        InfoOutcome::Changes {
+            factor_entropy: x,
+            potential_after: -x,
+        }
+    }
+
+    /// Keys differ by factor and by any bit of any value (-0 and 0 included); entries
+    /// survive growth; a new layer forgets them, the same layer keeps them.
+    #[test]
+    fn the_memo_finds_exactly_what_it_stored() {
+        let mut memo = FactorMemo::default();
+        memo.begin(next_layer_id());
+        let keys: Vec<(usize, Vec<f64>)> = (0..3000)
+            .map(|i| (i % 7, vec![i as f64 * 0.1, 0.5, (i / 7) as f64]))
+            .chain([(0, vec![0.0, 0.25, 0.0]), (0, vec![-0.0, 0.25, 0.0])])
+            .collect();
+        for (n, (k, v)) in keys.iter().enumerate() {
+            let vacancy = memo.find(*k, v).expect_err("not stored yet");
+            let at = memo.insert(vacancy, *k, v, &[changes(n as f64), InfoOutcome::Silent]);
+            assert_eq!(memo.outcome(at, 0), changes(n as f64));
+            assert_eq!(memo.outcome(at, 1), InfoOutcome::Silent);
+        }
+        for (n, (k, v)) in keys.iter().enumerate() {
+            let at = memo.find(*k, v).expect("stored");
+            assert_eq!(memo.outcome(at, 0), changes(n as f64), "key {n}");
+            assert_eq!(memo.outcome(at, 1), InfoOutcome::Silent, "key {n}");
+        }
+        assert!(memo.find(7, &keys[0].1).is_err());
+        assert!(memo.find(0, &[0.0, 0.5]).is_err());
+        let layer = memo.layer;
+        memo.begin(layer);
+        assert!(memo.find(keys[5].0, &keys[5].1).is_ok());
+        memo.begin(next_layer_id());
+        assert!(keys.iter().all(|(k, v)| memo.find(*k, v).is_err()));
+    }
+}
