@@ -355,12 +355,18 @@ impl InfoPlanner {
                         scratch.compare = buf;
                         continue;
                     }
-                    for c in &out[..count.0] {
+                    // One capacity check per node, not per candidate.
+                    let candidates = &out[..count.0];
+                    by_priority.extend(candidates.iter().map(|c| {
                         let rank = ranks[c.key as usize];
-                        by_priority.push((order_key(c.priority, c.node, rank), c.total));
-                        if two_phase {
-                            by_total.push(order_key(c.total, c.node, rank));
-                        }
+                        (order_key(c.priority, c.node, rank), c.total)
+                    }));
+                    if two_phase {
+                        by_total.extend(
+                            candidates
+                                .iter()
+                                .map(|c| order_key(c.total, c.node, ranks[c.key as usize])),
+                        );
                     }
                 }
                 scratch.out = out;
