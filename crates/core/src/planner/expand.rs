@@ -6,6 +6,7 @@ use crate::entropy::neg_p_ln_p;
 use crate::human::{ForwardModel, IDENTITY_TOLERANCE, jeffrey_update};
 use crate::info::InfoSpace;
 use crate::planner::factor_memo::{FactorMemo, InfoOutcome};
+use crate::planner::layer::{belief_hash, factor_hash};
 use crate::score::{EntropyScore, Score};
 
 /// Candidate key of null information; information j has key j + 1.
@@ -95,6 +96,9 @@ pub(crate) struct Scratch {
     x_ln_x: XLnXMemo,
     factor_memo: FactorMemo,
     pending_outcomes: Vec<InfoOutcome>,
+    factor_hashes: Vec<u64>,
+    /// The hash of `forwarded`, when the expansion computed it.
+    forwarded_hash: Option<u64>,
 }
 
 impl Scratch {
@@ -106,6 +110,12 @@ impl Scratch {
     /// T_H of the node expanded last.
     pub(crate) fn forwarded(&self) -> &[f64] {
         &self.forwarded
+    }
+
+    /// [`belief_hash`] of [`Scratch::forwarded`], computed again unless the expansion did.
+    pub(crate) fn forwarded_hash(&self, layout: &Layout) -> u64 {
+        self.forwarded_hash
+            .unwrap_or_else(|| belief_hash(layout, &self.forwarded))
     }
 
     /// Two belief-wide buffers for merge checks.
@@ -141,6 +151,8 @@ impl Scratch {
             x_ln_x: XLnXMemo::new(),
             factor_memo: FactorMemo::default(),
             pending_outcomes: Vec::new(),
+            factor_hashes: vec![0; f],
+            forwarded_hash: None,
         }
     }
 }
@@ -250,6 +262,7 @@ pub(crate) fn expand_node(
     out: &mut [Candidate],
 ) -> (usize, u64, u64) {
     forward_into(ctx.layout, ctx.forward, belief, &mut scratch.forwarded);
+    scratch.forwarded_hash = None;
     match ctx.score.entropy_form() {
         Some(es) => expand_entropy(
             ctx,
@@ -338,6 +351,14 @@ fn expand_entropy(
     let mut silent: Option<u32> = ctx.silent_outside;
     let threshold = es.params().threshold;
     let mut skipped = 0u64;
+    // The factors' hashes key the memo and sum to the belief hash the walk needs.
+    let mut forwarded_hash = 0u64;
+    for k in 0..layout.num_factors() {
+        let h = factor_hash(k, &s.forwarded[layout.range(k)]);
+        s.factor_hashes[k] = h;
+        forwarded_hash = forwarded_hash.wrapping_add(h);
+    }
+    s.forwarded_hash = Some(forwarded_hash);
     let mut memo = std::mem::take(&mut s.factor_memo);
     memo.begin(ctx.layer_id);
     for k in ctx.factors() {
@@ -352,7 +373,7 @@ fn expand_entropy(
         }
         let range = layout.range(k);
         let infos = &ctx.factor_infos[k];
-        let at = match memo.find(k, &s.forwarded[range.clone()]) {
+        let at = match memo.find(k, &s.forwarded[range.clone()], s.factor_hashes[k]) {
             Ok(at) => at,
             Err(vacancy) => {
                 let mut pending = std::mem::take(&mut s.pending_outcomes);

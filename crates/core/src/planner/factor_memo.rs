@@ -62,15 +62,6 @@ pub(crate) struct Vacancy {
     hash: u64,
 }
 
-fn hash_of(factor: usize, values: &[f64]) -> u64 {
-    let mut h = (factor as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    for v in values {
-        h = (h ^ v.to_bits()).wrapping_mul(0xFF51_AFD7_ED55_8CCD);
-        h ^= h >> 29;
-    }
-    h
-}
-
 impl FactorMemo {
     /// Readies the memo for layer `layer`: entries of any other layer are dropped.
     pub(crate) fn begin(&mut self, layer: u64) {
@@ -93,11 +84,11 @@ impl FactorMemo {
         }
     }
 
-    /// The start of the outcomes stored for `factor` holding `values`, or where to insert
-    /// them.
+    /// The start of the outcomes stored for `factor` holding `values` (whose hash, well
+    /// mixed, is `hash`: the planner's factor hash, computed for the node's belief hash
+    /// anyway), or where to insert them.
     #[inline]
-    pub(crate) fn find(&self, factor: usize, values: &[f64]) -> Result<usize, Vacancy> {
-        let hash = hash_of(factor, values);
+    pub(crate) fn find(&self, factor: usize, values: &[f64], hash: u64) -> Result<usize, Vacancy> {
         let mask = self.slots.len() - 1;
         let mut slot = (hash >> 32) as usize & mask;
         let tag = factor as u64 | (values.len() as u64) << 32;
@@ -199,6 +190,7 @@ impl FactorMemo {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::planner::layer::factor_hash;
 
     fn changes(x: f64) -> InfoOutcome {
         InfoOutcome::Changes {
@@ -218,22 +210,36 @@ mod tests {
             .chain([(0, vec![0.0, 0.25, 0.0]), (0, vec![-0.0, 0.25, 0.0])])
             .collect();
         for (n, (k, v)) in keys.iter().enumerate() {
-            let vacancy = memo.find(*k, v).expect_err("not stored yet");
+            let vacancy = memo
+                .find(*k, v, factor_hash(*k, v))
+                .expect_err("not stored yet");
             let at = memo.insert(vacancy, *k, v, &[changes(n as f64), InfoOutcome::Silent]);
             assert_eq!(memo.outcome(at, 0), changes(n as f64));
             assert_eq!(memo.outcome(at, 1), InfoOutcome::Silent);
         }
         for (n, (k, v)) in keys.iter().enumerate() {
-            let at = memo.find(*k, v).expect("stored");
+            let at = memo.find(*k, v, factor_hash(*k, v)).expect("stored");
             assert_eq!(memo.outcome(at, 0), changes(n as f64), "key {n}");
             assert_eq!(memo.outcome(at, 1), InfoOutcome::Silent, "key {n}");
         }
-        assert!(memo.find(7, &keys[0].1).is_err());
-        assert!(memo.find(0, &[0.0, 0.5]).is_err());
+        assert!(
+            memo.find(7, &keys[0].1, factor_hash(7, &keys[0].1))
+                .is_err()
+        );
+        assert!(
+            memo.find(0, &[0.0, 0.5], factor_hash(0, &[0.0, 0.5]))
+                .is_err()
+        );
         let layer = memo.layer;
         memo.begin(layer);
-        assert!(memo.find(keys[5].0, &keys[5].1).is_ok());
+        assert!(
+            memo.find(keys[5].0, &keys[5].1, factor_hash(keys[5].0, &keys[5].1))
+                .is_ok()
+        );
         memo.begin(next_layer_id());
-        assert!(keys.iter().all(|(k, v)| memo.find(*k, v).is_err()));
+        assert!(
+            keys.iter()
+                .all(|(k, v)| memo.find(*k, v, factor_hash(*k, v)).is_err())
+        );
     }
 }

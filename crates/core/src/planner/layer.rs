@@ -289,7 +289,7 @@ pub(crate) fn belief_hash(layout: &Layout, flat: &[f64]) -> u64 {
 }
 
 /// One factor's hash, from its index and the bits of its values, well mixed.
-fn factor_hash(k: usize, values: &[f64]) -> u64 {
+pub(crate) fn factor_hash(k: usize, values: &[f64]) -> u64 {
     let mut h = (k as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15);
     for x in values {
         h = (h ^ x.to_bits())

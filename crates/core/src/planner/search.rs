@@ -3,7 +3,7 @@
 use super::dedup::{DedupContext, HashedEntry, Numbering, SHARDS, Shard, split_numbering};
 use super::expand::{Candidate, LayerContext, NULL_KEY, Scratch, expand_node};
 use super::factor_memo::next_layer_id;
-use super::layer::{GroupWork, Layer, NodeBuilder, belief_hash, child_hash_of, factor_entropy};
+use super::layer::{GroupWork, Layer, NodeBuilder, child_hash_of, factor_entropy};
 use super::order::{GroupOrder, order_key};
 use super::ranking::Ranking;
 use super::walk::{AssumedMerges, Walk, WalkBuffers, WalkInput, walk_layer};
@@ -333,7 +333,7 @@ impl InfoPlanner {
                         row.given,
                         &mut out,
                     );
-                    let forwarded_hash = belief_hash(&layout, scratch.forwarded());
+                    let forwarded_hash = scratch.forwarded_hash(&layout);
                     *row.forwarded_hash = forwarded_hash;
                     if sharded {
                         let mut buf = std::mem::take(&mut scratch.compare);
