@@ -93,7 +93,6 @@ pub(crate) struct Scratch {
     pub(crate) out: Vec<Candidate>,
     /// Scratch for child hashes and merge checks.
     pub(crate) compare: Vec<f64>,
-    x_ln_x: XLnXMemo,
     factor_memo: FactorMemo,
     pending_outcomes: Vec<InfoOutcome>,
     factor_hashes: Vec<u64>,
@@ -148,7 +147,6 @@ impl Scratch {
             row_scores: Vec::new(),
             out: Vec::new(),
             compare: Vec::new(),
-            x_ln_x: XLnXMemo::new(),
             factor_memo: FactorMemo::default(),
             pending_outcomes: Vec::new(),
             factor_hashes: vec![0; f],
@@ -177,44 +175,6 @@ fn x_ln_x(x: f64) -> f64 {
     if x > 0.0 { x * x.ln() } else { 0.0 }
 }
 
-/// log2 of the number of slots of [`XLnXMemo`].
-const MEMO_BITS: u32 = 12;
-
-/// x ln x of the arguments seen last, one per slot, keyed by their bits. Within a layer the
-/// nodes share most of their factors' values, and so the Jeffrey ratios q/m of their edges:
-/// the same logarithms come back again and again. A slot holds exactly what [`x_ln_x`]
-/// returned, so scores are bit for bit those computed afresh.
-struct XLnXMemo {
-    /// (bits of x, x ln x). The zeroed slots hold x = +0.0, whose x ln x is 0.
-    slots: Box<[(u64, f64); 1 << MEMO_BITS]>,
-}
-
-impl XLnXMemo {
-    fn new() -> Self {
-        Self {
-            slots: Box::new([(0, 0.0); 1 << MEMO_BITS]),
-        }
-    }
-
-    #[inline]
-    fn slot(bits: u64) -> usize {
-        (bits.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - MEMO_BITS)) as usize
-    }
-
-    #[inline]
-    fn get(&mut self, x: f64) -> f64 {
-        let bits = x.to_bits();
-        let slot = Self::slot(bits);
-        let (key, value) = self.slots[slot];
-        if key == bits {
-            return value;
-        }
-        let value = x_ln_x(x);
-        self.slots[slot] = (bits, value);
-        value
-    }
-}
-
 /// Fills the per-entry terms and per-factor sums of factor `k` of the forwarded belief and
 /// returns its weighted entropy.
 fn prepare_factor(es: &EntropyScore, w: &[f64], layout: &Layout, s: &mut Scratch, k: usize) -> f64 {
@@ -223,7 +183,7 @@ fn prepare_factor(es: &EntropyScore, w: &[f64], layout: &Layout, s: &mut Scratch
     for i in r {
         let p = s.forwarded[i];
         let a = w[i] * p;
-        let e = w[i] * s.x_ln_x.get(p);
+        let e = w[i] * x_ln_x(p);
         s.weighted[i] = a;
         s.weighted_log[i] = e;
         wsum += a;
@@ -470,7 +430,7 @@ fn info_outcome(
         let wn = s.factor_weighted[k] - wh;
         let en = s.factor_weighted_log[k] - eh;
         -es.weights().factor_weight(k)
-            * (s.x_ln_x.get(alpha) * wh + alpha * eh + s.x_ln_x.get(beta) * wn + beta * en)
+            * (x_ln_x(alpha) * wh + alpha * eh + x_ln_x(beta) * wn + beta * en)
     } else {
         // A side without mass: the spread rule, computed directly.
         let r = layout.range(k);
@@ -563,52 +523,4 @@ fn expand_generic(
         };
     }
     (count, count as u64, 0)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The memo hands back exactly what `x_ln_x` computes, for repeated arguments, for
-    /// arguments that share a slot (they evict each other), and for the edge values.
-    #[test]
-    fn the_memo_returns_x_ln_x_bit_for_bit() {
-        let mut memo = XLnXMemo::new();
-        let mut xs: Vec<f64> = (0..20_000)
-            .map(|i| (i as f64 * 0.618_034).fract())
-            .collect();
-        xs.extend([
-            0.0,
-            -0.0,
-            1.0,
-            -1.0,
-            f64::MIN_POSITIVE,
-            5e-324,
-            1e300,
-            f64::NAN,
-        ]);
-        // Neighbours one ulp-pattern apart that share a slot with 0.3 and with each other.
-        let base = 0.3f64.to_bits();
-        let neighbours = (1..1u64 << 20)
-            .map(|d| base ^ d)
-            .filter(|&b| XLnXMemo::slot(b) == XLnXMemo::slot(base))
-            .take(4)
-            .map(f64::from_bits)
-            .collect::<Vec<_>>();
-        assert_eq!(neighbours.len(), 4);
-        xs.push(0.3);
-        for x in neighbours {
-            xs.extend([x, 0.3]);
-        }
-        for round in 0..3 {
-            for &x in &xs {
-                let want = x_ln_x(x);
-                let got = memo.get(x);
-                assert!(
-                    got.to_bits() == want.to_bits(),
-                    "round {round}, x = {x:e}: {got:e} != {want:e}"
-                );
-            }
-        }
-    }
 }
