@@ -6,7 +6,7 @@
 //! estimate) depends only on the factor's values, the information and the layer (its
 //! marginals and targets). The nodes of a layer descend from few ancestors and share most
 //! factors' values: in a beam of 256 over the N = 6 grid sweep a (node, factor) pair finds
-//! its values already seen in the layer 45 times out of 46, in zones episodes 3 out of 4.
+//! its values already seen in the layer 44 times out of 45, in zones episodes 3 out of 4.
 //! Each worker keeps one memo; a hit skips the factor's sums and every information's
 //! arithmetic, and the node's own terms (its entropy, path score, history bit) are applied
 //! per edge as before, in the same order, so scores are bit for bit those computed afresh.

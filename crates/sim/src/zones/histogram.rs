@@ -36,13 +36,6 @@ pub(crate) struct CellHistogram {
     next: Vec<u32>,
 }
 
-#[inline]
-fn slot_of(cell: (i64, i64), mask: usize) -> usize {
-    let h = (cell.0 as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        ^ (cell.1 as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
-    (h >> 32) as usize & mask
-}
-
 impl CellHistogram {
     /// Particle i lies in `cells[i]` and weighs `weights[i]`.
     pub(crate) fn build(&mut self, cells: impl Iterator<Item = (i64, i64)>, weights: &[f64]) {
@@ -56,27 +49,21 @@ impl CellHistogram {
         self.last.clear();
         self.next.clear();
         self.next.resize(n, NONE);
-        let mask = size - 1;
         for (i, (cell, &w)) in cells.zip(weights).enumerate() {
-            let mut s = slot_of(cell, mask);
-            let id = loop {
-                match self.slots[s] {
-                    0 => {
-                        let id = self.cells.len();
-                        self.slots[s] = id as u32 + 1;
-                        self.cells.push(cell);
-                        self.mass.push(0.0);
-                        self.first.push(i as u32);
-                        self.last.push(i as u32);
-                        break id;
-                    }
-                    k if self.cells[k as usize - 1] == cell => {
-                        let id = k as usize - 1;
-                        self.next[self.last[id] as usize] = i as u32;
-                        self.last[id] = i as u32;
-                        break id;
-                    }
-                    _ => s = (s + 1) & mask,
+            let id = match self.probe(cell) {
+                Ok(id) => {
+                    self.next[self.last[id] as usize] = i as u32;
+                    self.last[id] = i as u32;
+                    id
+                }
+                Err(slot) => {
+                    let id = self.cells.len();
+                    self.slots[slot] = id as u32 + 1;
+                    self.cells.push(cell);
+                    self.mass.push(0.0);
+                    self.first.push(i as u32);
+                    self.last.push(i as u32);
+                    id
                 }
             };
             self.mass[id] += w;
@@ -101,24 +88,33 @@ impl CellHistogram {
 
     /// The particles of `cell`, in index order (none when the cell is empty).
     pub(crate) fn particles_in(&self, cell: (i64, i64)) -> impl Iterator<Item = usize> + '_ {
-        let mask = self.slots.len().wrapping_sub(1);
-        let mut head = NONE;
-        if !self.slots.is_empty() {
-            let mut s = slot_of(cell, mask);
-            while self.slots[s] != 0 {
-                let id = self.slots[s] as usize - 1;
-                if self.cells[id] == cell {
-                    head = self.first[id];
-                    break;
-                }
-                s = (s + 1) & mask;
-            }
-        }
-        std::iter::successors((head != NONE).then_some(head), |&i| {
+        let head = match self.probe(cell) {
+            Ok(id) => Some(self.first[id]),
+            Err(_) => None,
+        };
+        std::iter::successors(head, |&i| {
             let n = self.next[i as usize];
             (n != NONE).then_some(n)
         })
         .map(|i| i as usize)
+    }
+
+    /// `Ok(id)` of `cell`, or `Err(slot)`: the empty slot where it would go.
+    fn probe(&self, cell: (i64, i64)) -> Result<usize, usize> {
+        if self.slots.is_empty() {
+            return Err(0);
+        }
+        let mask = self.slots.len() - 1;
+        let h = (cell.0 as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            ^ (cell.1 as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+        let mut slot = (h >> 32) as usize & mask;
+        loop {
+            match self.slots[slot] {
+                0 => return Err(slot),
+                k if self.cells[k as usize - 1] == cell => return Ok(k as usize - 1),
+                _ => slot = (slot + 1) & mask,
+            }
+        }
     }
 }
 
