@@ -279,7 +279,13 @@ impl InfoPlanner {
                 && rayon::current_num_threads() > 1;
             // Exact mode on several threads merges identical children by shard, in parallel.
             let sharded = exact && parallel;
-            let group_nodes = n_nodes.div_ceil(GROUPS).max(1);
+            // A small layer is one group: one bounded selection over all its candidates
+            // costs less than ordering the head of every node's list and merging them.
+            let group_nodes = if n_nodes * stride < PARALLEL_MIN_CANDIDATES {
+                n_nodes.max(1)
+            } else {
+                n_nodes.div_ceil(GROUPS).max(1)
+            };
             let n_groups = n_nodes.div_ceil(group_nodes);
             // What each group orders up front; the walk orders more of a group when it needs.
             let head = (!exact).then(|| (2 * limit).div_ceil(n_groups).max(16));
@@ -758,8 +764,8 @@ impl Drop for Finished<'_> {
 const CONFIRM_INLINE_MAX: usize = 64;
 
 /// A layer's nodes are split into at most this many groups, each built, expanded and
-/// ordered as one task; the grouping depends on the layer's size only, never on the thread
-/// count.
+/// ordered as one task (a layer of fewer than [`PARALLEL_MIN_CANDIDATES`] candidates is one
+/// group); the grouping depends on the layer's size only, never on the thread count.
 const GROUPS: usize = 64;
 
 /// Below this many candidates in a layer, expansion stays on the calling thread.
