@@ -62,6 +62,8 @@ pub(crate) struct LayerContext<'a> {
     pub agent: &'a [f64],
     /// This layer's [`next_layer_id`]: the workers' factor memos hold only its outcomes.
     pub layer_id: u64,
+    /// Whether candidates should carry their child hashes (exact mode's sharded merge).
+    pub child_hashes: bool,
 }
 
 impl LayerContext<'_> {
@@ -95,7 +97,12 @@ pub(crate) struct Scratch {
     pub(crate) compare: Vec<f64>,
     factor_memo: FactorMemo,
     pending_outcomes: Vec<InfoOutcome>,
+    pending_hashes: Vec<u64>,
     factor_hashes: Vec<u64>,
+    /// Per candidate of the node expanded last, the hash of its child's belief
+    /// ([`belief_hash`]), when the expansion computed them ([`LayerContext::child_hashes`]).
+    child_hashes: Vec<u64>,
+    child_hashes_known: bool,
     /// The hash of `forwarded`, when the expansion computed it.
     forwarded_hash: Option<u64>,
 }
@@ -115,6 +122,14 @@ impl Scratch {
     pub(crate) fn forwarded_hash(&self, layout: &Layout) -> u64 {
         self.forwarded_hash
             .unwrap_or_else(|| belief_hash(layout, &self.forwarded))
+    }
+
+    /// The child hashes of the candidates of the node expanded last, in order, when the
+    /// expansion computed them (the weighted-entropy expansion does, from the factor memo,
+    /// when the layer asks for them).
+    pub(crate) fn child_hashes(&self) -> Option<&[u64]> {
+        self.child_hashes_known
+            .then_some(self.child_hashes.as_slice())
     }
 
     /// Two belief-wide buffers for merge checks.
@@ -149,7 +164,10 @@ impl Scratch {
             compare: Vec::new(),
             factor_memo: FactorMemo::default(),
             pending_outcomes: Vec::new(),
+            pending_hashes: Vec::new(),
             factor_hashes: vec![0; f],
+            child_hashes: Vec::new(),
+            child_hashes_known: false,
             forwarded_hash: None,
         }
     }
@@ -223,8 +241,21 @@ pub(crate) fn expand_node(
 ) -> (usize, u64, u64) {
     forward_into(ctx.layout, ctx.forward, belief, &mut scratch.forwarded);
     scratch.forwarded_hash = None;
+    scratch.child_hashes_known = false;
+    // Compiled twice, so that layers without child hashes pay nothing per edge for them.
     match ctx.score.entropy_form() {
-        Some(es) => expand_entropy(
+        Some(es) if ctx.child_hashes => expand_entropy::<true>(
+            ctx,
+            es,
+            scratch,
+            node,
+            entropy,
+            factor_entropy,
+            g,
+            previous_given,
+            out,
+        ),
+        Some(es) => expand_entropy::<false>(
             ctx,
             es,
             scratch,
@@ -249,7 +280,7 @@ fn forwarded_mass(ctx: &LayerContext<'_>, forwarded: &[f64], j: usize) -> f64 {
 
 #[allow(clippy::too_many_arguments)]
 #[allow(clippy::needless_range_loop)] // `prepare_factor` needs the scratch, not a borrow of it
-fn expand_entropy(
+fn expand_entropy<const HASHES: bool>(
     ctx: &LayerContext<'_>,
     es: &EntropyScore,
     s: &mut Scratch,
@@ -291,13 +322,26 @@ fn expand_entropy(
     }
     let mut n = 0;
     let mut edges = 0u64;
-    let mut push = |out: &mut [Candidate], total: f64, h: f64, key: u32| {
+    // The factors' hashes key the memo and sum to the belief hash the walk needs.
+    let mut forwarded_hash = 0u64;
+    for k in 0..layout.num_factors() {
+        let h = factor_hash(k, &s.forwarded[layout.range(k)]);
+        s.factor_hashes[k] = h;
+        forwarded_hash = forwarded_hash.wrapping_add(h);
+    }
+    s.forwarded_hash = Some(forwarded_hash);
+    let mut child_hashes = std::mem::take(&mut s.child_hashes);
+    child_hashes.clear();
+    let mut push = |out: &mut [Candidate], total: f64, h: f64, key: u32, child_hash: u64| {
         out[n] = Candidate {
             total,
             priority: total + h,
             node,
             key,
         };
+        if HASHES {
+            child_hashes.push(child_hash);
+        }
         n += 1;
     };
     // Null: the child is the forwarded belief.
@@ -307,18 +351,11 @@ fn expand_entropy(
         g + es.of_gain(entropy_before - forwarded_entropy, false, previous_given),
         h_forwarded,
         NULL_KEY,
+        forwarded_hash,
     );
     let mut silent: Option<u32> = ctx.silent_outside;
     let threshold = es.params().threshold;
     let mut skipped = 0u64;
-    // The factors' hashes key the memo and sum to the belief hash the walk needs.
-    let mut forwarded_hash = 0u64;
-    for k in 0..layout.num_factors() {
-        let h = factor_hash(k, &s.forwarded[layout.range(k)]);
-        s.factor_hashes[k] = h;
-        forwarded_hash = forwarded_hash.wrapping_add(h);
-    }
-    s.forwarded_hash = Some(forwarded_hash);
     let mut memo = std::mem::take(&mut s.factor_memo);
     memo.begin(ctx.layer_id);
     for k in ctx.factors() {
@@ -337,12 +374,18 @@ fn expand_entropy(
             Ok(at) => at,
             Err(vacancy) => {
                 let mut pending = std::mem::take(&mut s.pending_outcomes);
+                let mut hashes = std::mem::take(&mut s.pending_hashes);
                 pending.clear();
+                hashes.clear();
                 for &j in infos {
                     pending.push(info_outcome(ctx, es, s, k, j as usize));
+                    if HASHES {
+                        hashes.push(updated_factor_hash(ctx, s, k, j as usize));
+                    }
                 }
-                let at = memo.insert(vacancy, k, &s.forwarded[range], &pending);
+                let at = memo.insert(vacancy, k, &s.forwarded[range], &pending, &hashes);
                 s.pending_outcomes = pending;
+                s.pending_hashes = hashes;
                 at
             }
         };
@@ -371,11 +414,19 @@ fn expand_entropy(
                 0.0
             };
             edges += 1;
+            let child_hash = if HASHES {
+                forwarded_hash
+                    .wrapping_sub(s.factor_hashes[k])
+                    .wrapping_add(memo.child_factor_hash(at, infos.len(), i))
+            } else {
+                0
+            };
             push(
                 out,
                 g + es.of_gain(entropy_before - child_entropy, true, previous_given),
                 h,
                 j + 1,
+                child_hash,
             );
         }
     }
@@ -384,18 +435,41 @@ fn expand_entropy(
         silent.filter(|_| !ctx.skip_penalized || entropy_before - forwarded_entropy >= threshold)
     {
         edges += 1;
+        let k = ctx.infos.get(j as usize).factor;
+        let child_hash = if HASHES {
+            forwarded_hash
+                .wrapping_sub(s.factor_hashes[k])
+                .wrapping_add(updated_factor_hash(ctx, s, k, j as usize))
+        } else {
+            0
+        };
         push(
             out,
             g + es.of_gain(entropy_before - forwarded_entropy, true, previous_given),
             h_forwarded,
             j + 1,
+            child_hash,
         );
     }
+    s.child_hashes = child_hashes;
+    s.child_hashes_known = HASHES;
     (n, edges, skipped)
+}
+
+/// The hash of factor `k` of the forwarded belief in `s` after Jeffrey's rule for information
+/// `j`: the values a child built from the node holds there, so the same hash
+/// [`super::layer::child_hash_of`] finds.
+fn updated_factor_hash(ctx: &LayerContext<'_>, s: &mut Scratch, k: usize, j: usize) -> u64 {
+    s.edge_factor.clear();
+    s.edge_factor
+        .extend_from_slice(&s.forwarded[ctx.layout.range(k)]);
+    jeffrey_update(&mut s.edge_factor, ctx.infos.mask(j), ctx.marginals[j]);
+    factor_hash(k, &s.edge_factor)
 }
 
 /// What information `j` on factor `k` does to the forwarded belief in `s` (see
 /// [`InfoOutcome`]); a function of the factor's values and the layer only.
+#[inline(always)] // two copies of the expansion call it; a call per miss costs more than the copy
 fn info_outcome(
     ctx: &LayerContext<'_>,
     es: &EntropyScore,

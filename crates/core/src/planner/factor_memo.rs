@@ -43,7 +43,8 @@ const SILENT: u64 = 0x7FF0_0000_0000_0001;
 
 /// Open addressing over (factor, value bits). An entry is one run of words in `arena`, so a
 /// lookup reads a slot and then consecutive cache lines: `[hash, factor | len << 32, the
-/// values' bits..., (entropy bits, estimate bits) per information...]`. Slots carry a
+/// values' bits..., (entropy bits, estimate bits) per information..., and, when the layer
+/// asks for them, the factor's hash after each information]`. Slots carry a
 /// generation, so that starting a layer does not clear them.
 #[derive(Debug, Default)]
 pub(crate) struct FactorMemo {
@@ -109,14 +110,18 @@ impl FactorMemo {
     }
 
     /// Stores `factor` holding `values` with `outcomes` (one per information of the
-    /// factor, in order); returns where they start.
+    /// factor, in order) and `child_hashes` (per information, the factor's hash after
+    /// Jeffrey's rule for it, or none when the layer does not ask for them); returns where
+    /// they start.
     pub(crate) fn insert(
         &mut self,
         vacancy: Vacancy,
         factor: usize,
         values: &[f64],
         outcomes: &[InfoOutcome],
+        child_hashes: &[u64],
     ) -> usize {
+        debug_assert!(child_hashes.is_empty() || outcomes.len() == child_hashes.len());
         let mut slot = vacancy.slot;
         if self.arena.len() >= MAX_WORDS {
             self.forget();
@@ -142,6 +147,7 @@ impl FactorMemo {
                 }
             }
         }
+        self.arena.extend_from_slice(child_hashes);
         self.slots[slot] = (self.generation, at as u32);
         self.entries += 1;
         at + 2 + values.len()
@@ -159,6 +165,13 @@ impl FactorMemo {
                 potential_after: f64::from_bits(self.arena[at + 2 * i + 1]),
             }
         }
+    }
+
+    /// The factor's hash after information `i` of the `n` outcomes stored from `at`, when
+    /// they were stored with their child hashes.
+    #[inline]
+    pub(crate) fn child_factor_hash(&self, at: usize, n: usize, i: usize) -> u64 {
+        self.arena[at + 2 * n + i]
     }
 
     fn vacant_slot(&self, hash: u64) -> usize {
@@ -213,14 +226,19 @@ mod tests {
             let vacancy = memo
                 .find(*k, v, factor_hash(*k, v))
                 .expect_err("not stored yet");
-            let at = memo.insert(vacancy, *k, v, &[changes(n as f64), InfoOutcome::Silent]);
+            let hashes = [n as u64, !(n as u64)];
+            let outcomes = [changes(n as f64), InfoOutcome::Silent];
+            let at = memo.insert(vacancy, *k, v, &outcomes, &hashes);
             assert_eq!(memo.outcome(at, 0), changes(n as f64));
             assert_eq!(memo.outcome(at, 1), InfoOutcome::Silent);
+            assert_eq!(memo.child_factor_hash(at, 2, 1), !(n as u64));
         }
         for (n, (k, v)) in keys.iter().enumerate() {
             let at = memo.find(*k, v, factor_hash(*k, v)).expect("stored");
             assert_eq!(memo.outcome(at, 0), changes(n as f64), "key {n}");
             assert_eq!(memo.outcome(at, 1), InfoOutcome::Silent, "key {n}");
+            assert_eq!(memo.child_factor_hash(at, 2, 0), n as u64, "key {n}");
+            assert_eq!(memo.child_factor_hash(at, 2, 1), !(n as u64), "key {n}");
         }
         assert!(
             memo.find(7, &keys[0].1, factor_hash(7, &keys[0].1))

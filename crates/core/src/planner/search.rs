@@ -255,6 +255,13 @@ impl InfoPlanner {
                 problem.infos,
                 &factor_infos,
             );
+            let n_nodes = self.current.len();
+            // Small layers stay on this thread: handing them to the pool costs more than it saves.
+            let parallel = n_nodes >= 2
+                && n_nodes * stride >= PARALLEL_MIN_CANDIDATES
+                && rayon::current_num_threads() > 1;
+            // Exact mode on several threads merges identical children by shard, in parallel.
+            let sharded = exact && parallel;
             let ctx = LayerContext {
                 layout: &layout,
                 forward: problem.forward,
@@ -271,14 +278,8 @@ impl InfoPlanner {
                 skip_penalized: self.penalized_skip && entropy_form.is_some(),
                 agent: agent.as_flat(),
                 layer_id: next_layer_id(),
+                child_hashes: sharded,
             };
-            let n_nodes = self.current.len();
-            // Small layers stay on this thread: handing them to the pool costs more than it saves.
-            let parallel = n_nodes >= 2
-                && n_nodes * stride >= PARALLEL_MIN_CANDIDATES
-                && rayon::current_num_threads() > 1;
-            // Exact mode on several threads merges identical children by shard, in parallel.
-            let sharded = exact && parallel;
             // A small layer is one group: one bounded selection over all its candidates
             // costs less than ordering the head of every node's list and merging them.
             let group_nodes = if n_nodes * stride < PARALLEL_MIN_CANDIDATES {
@@ -342,21 +343,28 @@ impl InfoPlanner {
                     let forwarded_hash = scratch.forwarded_hash(&layout);
                     *row.forwarded_hash = forwarded_hash;
                     if sharded {
+                        let candidates = &out[..count.0];
+                        let entry = |c: &Candidate, hash| HashedEntry {
+                            key: order_key(c.priority, c.node, ranks[c.key as usize]),
+                            total: c.total,
+                            hash,
+                        };
+                        if let Some(hashes) = scratch.child_hashes() {
+                            hashed.extend(candidates.iter().zip(hashes).map(|(c, &h)| entry(c, h)));
+                            continue;
+                        }
                         let mut buf = std::mem::take(&mut scratch.compare);
-                        for c in &out[..count.0] {
-                            hashed.push(HashedEntry {
-                                key: order_key(c.priority, c.node, ranks[c.key as usize]),
-                                total: c.total,
-                                hash: child_hash_of(
-                                    &layout,
-                                    problem.infos,
-                                    marginals,
-                                    scratch.forwarded(),
-                                    forwarded_hash,
-                                    c.key,
-                                    &mut buf,
-                                ),
-                            });
+                        for c in candidates {
+                            let hash = child_hash_of(
+                                &layout,
+                                problem.infos,
+                                marginals,
+                                scratch.forwarded(),
+                                forwarded_hash,
+                                c.key,
+                                &mut buf,
+                            );
+                            hashed.push(entry(c, hash));
                         }
                         scratch.compare = buf;
                         continue;
