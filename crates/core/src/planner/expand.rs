@@ -60,8 +60,12 @@ pub(crate) struct LayerContext<'a> {
     pub skip_penalized: bool,
     /// τ_{B_A}[t], flat.
     pub agent: &'a [f64],
-    /// This layer's [`next_layer_id`]: the workers' factor memos hold only its outcomes.
-    pub layer_id: u64,
+    /// The plan's [`next_memo_id`](super::factor_memo::next_memo_id): the workers' factor
+    /// memos hold only its outcomes.
+    pub memo_epoch: u64,
+    /// Per factor, its version in this layer: renewed where the marginals of the factor's
+    /// informations or its target changed (the memo's entries are keyed by it).
+    pub factor_versions: &'a [u64],
     /// Whether candidates should carry their child hashes (exact mode's sharded merge).
     pub child_hashes: bool,
 }
@@ -357,7 +361,7 @@ fn expand_entropy<const HASHES: bool>(
     let threshold = es.params().threshold;
     let mut skipped = 0u64;
     let mut memo = std::mem::take(&mut s.factor_memo);
-    memo.begin(ctx.layer_id);
+    memo.begin(ctx.memo_epoch);
     for k in ctx.factors() {
         if ctx.skip_below_threshold
             && s.factor_entropy[k] < threshold
@@ -370,7 +374,8 @@ fn expand_entropy<const HASHES: bool>(
         }
         let range = layout.range(k);
         let infos = &ctx.factor_infos[k];
-        let at = match memo.find(k, &s.forwarded[range.clone()], s.factor_hashes[k]) {
+        let version = ctx.factor_versions[k];
+        let at = match memo.find(k, version, &s.forwarded[range.clone()], s.factor_hashes[k]) {
             Ok(at) => at,
             Err(vacancy) => {
                 let mut pending = std::mem::take(&mut s.pending_outcomes);
@@ -383,7 +388,7 @@ fn expand_entropy<const HASHES: bool>(
                         hashes.push(updated_factor_hash(ctx, s, k, j as usize));
                     }
                 }
-                let at = memo.insert(vacancy, k, &s.forwarded[range], &pending, &hashes);
+                let at = memo.insert(vacancy, k, version, &s.forwarded[range], &pending, &hashes);
                 s.pending_outcomes = pending;
                 s.pending_hashes = hashes;
                 at

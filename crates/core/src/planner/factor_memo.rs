@@ -1,23 +1,33 @@
 //! What every information on a factor does to a node whose factor holds given values, kept
-//! for the rest of the layer.
+//! for as long as the factor's informations keep their marginals.
 //!
 //! With the weighted-entropy score an edge's outcome on its factor (does the information
 //! change the belief, and if so the factor's entropy afterwards and its optimistic
-//! estimate) depends only on the factor's values, the information and the layer (its
-//! marginals and targets). The nodes of a layer descend from few ancestors and share most
-//! factors' values: in a beam of 256 over the N = 6 grid sweep a (node, factor) pair finds
-//! its values already seen in the layer 44 times out of 45, in zones episodes 3 out of 4.
-//! Each worker keeps one memo; a hit skips the factor's sums and every information's
-//! arithmetic, and the node's own terms (its entropy, path score, history bit) are applied
-//! per edge as before, in the same order, so scores are bit for bit those computed afresh.
+//! estimate) depends only on the factor's values, the information and, from the layer, the
+//! marginals of the factor's informations and the factor's target. The nodes of a layer
+//! descend from few ancestors and share most factors' values: in a beam of 256 over the
+//! N = 6 grid sweep a (node, factor) pair finds its values already seen in the layer 44
+//! times out of 45, in zones episodes 3 out of 4. From one layer to the next most factors
+//! keep their marginals and target (the agent observed only some), so their entries stay
+//! good: the planner gives each factor a *version*, renewed in a layer where any of those
+//! changes, and entries are keyed by factor, version and values. Each worker keeps one
+//! memo; a hit skips the factor's sums and every information's arithmetic, and the node's
+//! own terms (its entropy, path score, history bit) are applied per edge as before, in the
+//! same order, so scores are bit for bit those computed afresh.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// A layer's identity, unique in the process: a memo filled in one layer is never read in
-/// another (its marginals and targets differ).
-pub(crate) fn next_layer_id() -> u64 {
+/// An identity unique in the process, for memo epochs and factor versions: an entry made
+/// under one is never read under another.
+pub(crate) fn next_memo_id() -> u64 {
     static NEXT: AtomicU64 = AtomicU64::new(1);
     NEXT.fetch_add(1, Ordering::Relaxed)
+}
+
+/// The memo's slot hash of a factor's values (hashed as `hash`) under `version`.
+#[inline]
+fn keyed(hash: u64, version: u64) -> u64 {
+    hash ^ version.wrapping_mul(0x9e37_79b9_7f4a_7c15).rotate_left(32)
 }
 
 /// One information's outcome on its factor.
@@ -41,14 +51,15 @@ const MAX_WORDS: usize = 1 << 19;
 /// produces (x86 arithmetic returns quiet NaNs), so no computed entropy reads as it.
 const SILENT: u64 = 0x7FF0_0000_0000_0001;
 
-/// Open addressing over (factor, value bits). An entry is one run of words in `arena`, so a
-/// lookup reads a slot and then consecutive cache lines: `[hash, factor | len << 32, the
+/// Open addressing over (factor, version, value bits). An entry is one run of words in
+/// `arena`, so a lookup reads a slot and then consecutive cache lines: `[keyed hash,
+/// factor | len << 32, version, the
 /// values' bits..., (entropy bits, estimate bits) per information..., and, when the layer
 /// asks for them, the factor's hash after each information]`. Slots carry a
 /// generation, so that starting a layer does not clear them.
 #[derive(Debug, Default)]
 pub(crate) struct FactorMemo {
-    layer: u64,
+    epoch: u64,
     generation: u32,
     /// (generation, start of the entry in `arena`); a slot of another generation is empty.
     slots: Vec<(u32, u32)>,
@@ -64,10 +75,10 @@ pub(crate) struct Vacancy {
 }
 
 impl FactorMemo {
-    /// Readies the memo for layer `layer`: entries of any other layer are dropped.
-    pub(crate) fn begin(&mut self, layer: u64) {
-        if self.layer != layer {
-            self.layer = layer;
+    /// Readies the memo for `epoch` (one plan's): entries of any other epoch are dropped.
+    pub(crate) fn begin(&mut self, epoch: u64) {
+        if self.epoch != epoch {
+            self.epoch = epoch;
             self.forget();
         }
     }
@@ -85,11 +96,18 @@ impl FactorMemo {
         }
     }
 
-    /// The start of the outcomes stored for `factor` holding `values` (whose hash, well
-    /// mixed, is `hash`: the planner's factor hash, computed for the node's belief hash
-    /// anyway), or where to insert them.
+    /// The start of the outcomes stored for `factor` at `version` holding `values` (whose
+    /// hash, well mixed, is `hash`: the planner's factor hash, computed for the node's
+    /// belief hash anyway), or where to insert them.
     #[inline]
-    pub(crate) fn find(&self, factor: usize, values: &[f64], hash: u64) -> Result<usize, Vacancy> {
+    pub(crate) fn find(
+        &self,
+        factor: usize,
+        version: u64,
+        values: &[f64],
+        hash: u64,
+    ) -> Result<usize, Vacancy> {
+        let hash = keyed(hash, version);
         let mask = self.slots.len() - 1;
         let mut slot = (hash >> 32) as usize & mask;
         let tag = factor as u64 | (values.len() as u64) << 32;
@@ -99,10 +117,11 @@ impl FactorMemo {
                 return Err(Vacancy { slot, hash });
             }
             let at = at as usize;
-            if self.arena[at] == hash && self.arena[at + 1] == tag {
-                let stored = &self.arena[at + 2..at + 2 + values.len()];
+            if self.arena[at] == hash && self.arena[at + 1] == tag && self.arena[at + 2] == version
+            {
+                let stored = &self.arena[at + 3..at + 3 + values.len()];
                 if stored.iter().zip(values).all(|(&s, v)| s == v.to_bits()) {
-                    return Ok(at + 2 + values.len());
+                    return Ok(at + 3 + values.len());
                 }
             }
             slot = (slot + 1) & mask;
@@ -117,6 +136,7 @@ impl FactorMemo {
         &mut self,
         vacancy: Vacancy,
         factor: usize,
+        version: u64,
         values: &[f64],
         outcomes: &[InfoOutcome],
         child_hashes: &[u64],
@@ -133,6 +153,7 @@ impl FactorMemo {
         let at = self.arena.len();
         self.arena.push(vacancy.hash);
         self.arena.push(factor as u64 | (values.len() as u64) << 32);
+        self.arena.push(version);
         self.arena.extend(values.iter().map(|v| v.to_bits()));
         for o in outcomes {
             match *o {
@@ -150,7 +171,7 @@ impl FactorMemo {
         self.arena.extend_from_slice(child_hashes);
         self.slots[slot] = (self.generation, at as u32);
         self.entries += 1;
-        at + 2 + values.len()
+        at + 3 + values.len()
     }
 
     /// Outcome `i` of the outcomes stored from `at`.
@@ -212,52 +233,51 @@ mod tests {
         }
     }
 
-    /// Keys differ by factor and by any bit of any value (-0 and 0 included); entries
-    /// survive growth; a new layer forgets them, the same layer keeps them.
+    /// Keys differ by factor, by version and by any bit of any value (-0 and 0 included);
+    /// entries survive growth; a new epoch forgets them, the same epoch keeps them.
     #[test]
     fn the_memo_finds_exactly_what_it_stored() {
         let mut memo = FactorMemo::default();
-        memo.begin(next_layer_id());
-        let keys: Vec<(usize, Vec<f64>)> = (0..3000)
-            .map(|i| (i % 7, vec![i as f64 * 0.1, 0.5, (i / 7) as f64]))
-            .chain([(0, vec![0.0, 0.25, 0.0]), (0, vec![-0.0, 0.25, 0.0])])
+        memo.begin(next_memo_id());
+        let (v1, v2) = (next_memo_id(), next_memo_id());
+        let keys: Vec<(usize, u64, Vec<f64>)> = (0..3000)
+            .map(|i| {
+                let version = if i % 3 == 0 { v2 } else { v1 };
+                (i % 7, version, vec![i as f64 * 0.1, 0.5, (i / 7) as f64])
+            })
+            .chain([
+                (0, v1, vec![0.0, 0.25, 0.0]),
+                (0, v1, vec![-0.0, 0.25, 0.0]),
+                (0, v2, vec![0.0, 0.25, 0.0]),
+            ])
             .collect();
-        for (n, (k, v)) in keys.iter().enumerate() {
-            let vacancy = memo
-                .find(*k, v, factor_hash(*k, v))
-                .expect_err("not stored yet");
+        let find = |memo: &FactorMemo, (k, version, v): &(usize, u64, Vec<f64>)| {
+            memo.find(*k, *version, v, factor_hash(*k, v))
+        };
+        for (n, key) in keys.iter().enumerate() {
+            let vacancy = find(&memo, key).expect_err("not stored yet");
             let hashes = [n as u64, !(n as u64)];
             let outcomes = [changes(n as f64), InfoOutcome::Silent];
-            let at = memo.insert(vacancy, *k, v, &outcomes, &hashes);
+            let at = memo.insert(vacancy, key.0, key.1, &key.2, &outcomes, &hashes);
             assert_eq!(memo.outcome(at, 0), changes(n as f64));
             assert_eq!(memo.outcome(at, 1), InfoOutcome::Silent);
             assert_eq!(memo.child_factor_hash(at, 2, 1), !(n as u64));
         }
-        for (n, (k, v)) in keys.iter().enumerate() {
-            let at = memo.find(*k, v, factor_hash(*k, v)).expect("stored");
+        for (n, key) in keys.iter().enumerate() {
+            let at = find(&memo, key).expect("stored");
             assert_eq!(memo.outcome(at, 0), changes(n as f64), "key {n}");
             assert_eq!(memo.outcome(at, 1), InfoOutcome::Silent, "key {n}");
             assert_eq!(memo.child_factor_hash(at, 2, 0), n as u64, "key {n}");
             assert_eq!(memo.child_factor_hash(at, 2, 1), !(n as u64), "key {n}");
         }
-        assert!(
-            memo.find(7, &keys[0].1, factor_hash(7, &keys[0].1))
-                .is_err()
-        );
-        assert!(
-            memo.find(0, &[0.0, 0.5], factor_hash(0, &[0.0, 0.5]))
-                .is_err()
-        );
-        let layer = memo.layer;
-        memo.begin(layer);
-        assert!(
-            memo.find(keys[5].0, &keys[5].1, factor_hash(keys[5].0, &keys[5].1))
-                .is_ok()
-        );
-        memo.begin(next_layer_id());
-        assert!(
-            keys.iter()
-                .all(|(k, v)| memo.find(*k, v, factor_hash(*k, v)).is_err())
-        );
+        let (k, version, v) = &keys[0];
+        assert!(find(&memo, &(7, *version, v.clone())).is_err());
+        assert!(find(&memo, &(*k, next_memo_id(), v.clone())).is_err());
+        assert!(find(&memo, &(0, v1, vec![0.0, 0.5])).is_err());
+        let epoch = memo.epoch;
+        memo.begin(epoch);
+        assert!(find(&memo, &keys[5]).is_ok());
+        memo.begin(next_memo_id());
+        assert!(keys.iter().all(|key| find(&memo, key).is_err()));
     }
 }

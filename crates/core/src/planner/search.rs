@@ -2,7 +2,7 @@
 
 use super::dedup::{DedupContext, HashedEntry, Numbering, SHARDS, Shard, split_numbering};
 use super::expand::{Candidate, LayerContext, NULL_KEY, Scratch, expand_node};
-use super::factor_memo::next_layer_id;
+use super::factor_memo::next_memo_id;
 use super::layer::{GroupWork, Layer, NodeBuilder, child_hash_of, factor_entropy};
 use super::order::{GroupOrder, order_key};
 use super::ranking::Ranking;
@@ -218,6 +218,9 @@ impl InfoPlanner {
             by_estimate,
         };
         let entropy_rows = if entropy_form.is_some() { factors } else { 0 };
+        let memo_epoch = next_memo_id();
+        let mut factor_versions = vec![0u64; factors];
+        let mut memo_hashes_before = None;
         let mut warm: Option<WarmPool> = None;
         for (t, agent) in problem.trajectory.iter().enumerate() {
             if track_live {
@@ -262,6 +265,21 @@ impl InfoPlanner {
                 && rayon::current_num_threads() > 1;
             // Exact mode on several threads merges identical children by shard, in parallel.
             let sharded = exact && parallel;
+            let memo_hashes = sharded;
+            renew_versions(
+                &mut factor_versions,
+                (memo_hashes_before != Some(memo_hashes)).then_some(()),
+                &factor_infos,
+                (&self.ranking.marginals, &self.ranking.parent_marginals),
+                targets.as_deref().map(|all| {
+                    let now = &all[t * factors..(t + 1) * factors];
+                    (
+                        now,
+                        t.checked_sub(1).map(|s| &all[s * factors..t * factors]),
+                    )
+                }),
+            );
+            memo_hashes_before = Some(memo_hashes);
             let ctx = LayerContext {
                 layout: &layout,
                 forward: problem.forward,
@@ -277,7 +295,8 @@ impl InfoPlanner {
                 skip_below_threshold: self.settled_skip && targets.is_some() && track_live,
                 skip_penalized: self.penalized_skip && entropy_form.is_some(),
                 agent: agent.as_flat(),
-                layer_id: next_layer_id(),
+                memo_epoch,
+                factor_versions: &factor_versions,
                 child_hashes: sharded,
             };
             // A small layer is one group: one bounded selection over all its candidates
@@ -778,6 +797,30 @@ const GROUPS: usize = 64;
 
 /// Below this many candidates in a layer, expansion stays on the calling thread.
 const PARALLEL_MIN_CANDIDATES: usize = 4096;
+
+/// Moves the factor memo's versions to a new layer: every factor gets a new version when
+/// `all` is set (the first layer, or the memo's entries change form), otherwise those whose
+/// informations' marginals (`now` against `before`, bit for bit) or target changed.
+fn renew_versions(
+    versions: &mut [u64],
+    all: Option<()>,
+    factor_infos: &[Vec<u32>],
+    (now, before): (&[f64], &[f64]),
+    targets: Option<(&[f64], Option<&[f64]>)>,
+) {
+    let fresh = next_memo_id();
+    let same_bits = |a: f64, b: f64| a.to_bits() == b.to_bits();
+    for (k, version) in versions.iter_mut().enumerate() {
+        let kept = all.is_none()
+            && factor_infos[k]
+                .iter()
+                .all(|&j| same_bits(now[j as usize], before[j as usize]))
+            && targets.is_none_or(|(t, b)| b.is_some_and(|b| same_bits(t[k], b[k])));
+        if !kept {
+            *version = fresh;
+        }
+    }
+}
 
 /// Appends the weighted entropy of every factor of a flat belief.
 fn push_factor_entropies(es: &EntropyScore, layout: &Layout, flat: &[f64], out: &mut Vec<f64>) {
