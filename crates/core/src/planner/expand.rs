@@ -63,6 +63,8 @@ pub(crate) struct LayerContext<'a> {
     /// The plan's [`next_memo_id`](super::factor_memo::next_memo_id): the workers' factor
     /// memos hold only its outcomes.
     pub memo_epoch: u64,
+    /// This layer's [`next_memo_id`](super::factor_memo::next_memo_id).
+    pub layer_id: u64,
     /// Per factor, its version in this layer: renewed where the marginals of the factor's
     /// informations or its target changed (the memo's entries are keyed by it).
     pub factor_versions: &'a [u64],
@@ -361,7 +363,7 @@ fn expand_entropy<const HASHES: bool>(
     let threshold = es.params().threshold;
     let mut skipped = 0u64;
     let mut memo = std::mem::take(&mut s.factor_memo);
-    memo.begin(ctx.memo_epoch);
+    memo.begin(ctx.memo_epoch, ctx.layer_id);
     for k in ctx.factors() {
         if ctx.skip_below_threshold
             && s.factor_entropy[k] < threshold

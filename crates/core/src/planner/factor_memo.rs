@@ -47,6 +47,10 @@ pub(crate) enum InfoOutcome {
 /// arithmetic), so that a worker's memo stays a few megabytes at most.
 const MAX_WORDS: usize = 1 << 19;
 
+/// A memo this large starts the next layer afresh: carried over, it would grow past the
+/// cores' second-level caches, and the entries of renewed factors in it are dead.
+const CARRY_WORDS: usize = 1 << 16;
+
 /// The stored form of [`InfoOutcome::Silent`]: a signalling NaN, which no arithmetic
 /// produces (x86 arithmetic returns quiet NaNs), so no computed entropy reads as it.
 const SILENT: u64 = 0x7FF0_0000_0000_0001;
@@ -60,6 +64,7 @@ const SILENT: u64 = 0x7FF0_0000_0000_0001;
 #[derive(Debug, Default)]
 pub(crate) struct FactorMemo {
     epoch: u64,
+    layer: u64,
     generation: u32,
     /// (generation, start of the entry in `arena`); a slot of another generation is empty.
     slots: Vec<(u32, u32)>,
@@ -75,11 +80,18 @@ pub(crate) struct Vacancy {
 }
 
 impl FactorMemo {
-    /// Readies the memo for `epoch` (one plan's): entries of any other epoch are dropped.
-    pub(crate) fn begin(&mut self, epoch: u64) {
+    /// Readies the memo for `layer` of `epoch` (one plan's): entries of any other epoch are
+    /// dropped, and at a new layer so is a memo past [`CARRY_WORDS`].
+    pub(crate) fn begin(&mut self, epoch: u64, layer: u64) {
         if self.epoch != epoch {
             self.epoch = epoch;
+            self.layer = layer;
             self.forget();
+        } else if self.layer != layer {
+            self.layer = layer;
+            if self.arena.len() > CARRY_WORDS {
+                self.forget();
+            }
         }
     }
 
@@ -238,7 +250,7 @@ mod tests {
     #[test]
     fn the_memo_finds_exactly_what_it_stored() {
         let mut memo = FactorMemo::default();
-        memo.begin(next_memo_id());
+        memo.begin(next_memo_id(), 0);
         let (v1, v2) = (next_memo_id(), next_memo_id());
         let keys: Vec<(usize, u64, Vec<f64>)> = (0..3000)
             .map(|i| {
@@ -275,9 +287,31 @@ mod tests {
         assert!(find(&memo, &(*k, next_memo_id(), v.clone())).is_err());
         assert!(find(&memo, &(0, v1, vec![0.0, 0.5])).is_err());
         let epoch = memo.epoch;
-        memo.begin(epoch);
+        memo.begin(epoch, 0);
         assert!(find(&memo, &keys[5]).is_ok());
-        memo.begin(next_memo_id());
+        // A new layer keeps a small memo, and forgets a large one.
+        assert!(memo.arena.len() <= CARRY_WORDS);
+        memo.begin(epoch, 1);
+        assert!(find(&memo, &keys[5]).is_ok());
+        memo.begin(next_memo_id(), 1);
         assert!(keys.iter().all(|key| find(&memo, key).is_err()));
+        let epoch = memo.epoch;
+        let mut n = 0usize;
+        while memo.arena.len() <= CARRY_WORDS {
+            let v = [n as f64, 1.0];
+            let vacancy = memo.find(0, v1, &v, factor_hash(0, &v)).expect_err("new");
+            memo.insert(vacancy, 0, v1, &v, &[InfoOutcome::Silent], &[]);
+            n += 1;
+        }
+        memo.begin(epoch, 1);
+        assert!(
+            memo.find(0, v1, &[0.0, 1.0], factor_hash(0, &[0.0, 1.0]))
+                .is_ok()
+        );
+        memo.begin(epoch, 2);
+        assert!(
+            memo.find(0, v1, &[0.0, 1.0], factor_hash(0, &[0.0, 1.0]))
+                .is_err()
+        );
     }
 }

@@ -296,6 +296,7 @@ impl InfoPlanner {
                 skip_penalized: self.penalized_skip && entropy_form.is_some(),
                 agent: agent.as_flat(),
                 memo_epoch,
+                layer_id: next_memo_id(),
                 factor_versions: &factor_versions,
                 child_hashes: sharded,
             };
