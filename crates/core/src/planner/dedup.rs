@@ -93,6 +93,8 @@ pub(crate) struct Survivor {
     pub total: f64,
     pub origin: (u32, u32),
     pub given: bool,
+    /// Where its changed factor, built once, lies in its shard's `factors`.
+    factor: Option<(u32, u32)>,
 }
 
 /// One shard's work and results, reused from layer to layer.
@@ -100,6 +102,8 @@ pub(crate) struct Survivor {
 pub(crate) struct Shard {
     entries: Vec<HashedEntry>,
     pub survivors: Vec<Survivor>,
+    /// The survivors' changed factors, back to back.
+    factors: Vec<f64>,
     seen: SeenMap,
     pub merged: u64,
 }
@@ -130,6 +134,7 @@ impl Shard {
         // merges them (keys are unique, so any sort gives this order).
         self.entries.sort_by_key(|e| e.key);
         self.survivors.clear();
+        self.factors.clear();
         self.seen.clear();
         self.merged = 0;
         for e in &self.entries {
@@ -141,13 +146,19 @@ impl Shard {
             let given = ctx.history && key != NULL_KEY;
             let origin = (node, key);
             let duplicate = match self.seen.get(&(e.hash, given)) {
-                Some(&n) => ctx.builder.merges(
-                    origin,
-                    self.survivors[n as usize].origin,
-                    self.survivors.iter().map(|m| (m.origin, m.given)),
-                    given,
-                    (&mut *a, &mut *b),
-                ),
+                Some(&n) => {
+                    let found = &self.survivors[n as usize];
+                    let factor = found
+                        .factor
+                        .map(|(from, to)| &self.factors[from as usize..to as usize]);
+                    ctx.builder.merges(
+                        origin,
+                        (found.origin, factor),
+                        self.survivors.iter().map(|m| (m.origin, m.given)),
+                        given,
+                        (&mut *a, &mut *b),
+                    )
+                }
                 None => false,
             };
             if duplicate {
@@ -157,11 +168,15 @@ impl Shard {
             self.seen
                 .entry((e.hash, given))
                 .or_insert(self.survivors.len() as u32);
+            let from = self.factors.len() as u32;
+            let built = ctx.builder.changed_factor(origin, &mut self.factors);
+            let factor = built.then_some((from, self.factors.len() as u32));
             self.survivors.push(Survivor {
                 key: e.key,
                 total: e.total,
                 origin,
                 given,
+                factor,
             });
         }
     }

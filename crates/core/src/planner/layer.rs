@@ -100,6 +100,20 @@ impl NodeBuilder<'_> {
     /// `b` as scratch of the belief's width. With an identity T_H only the changed factors
     /// are built: the rest of each child is its parent's.
     pub fn same_child(&self, x: (u32, u32), y: (u32, u32), a: &mut [f64], b: &mut [f64]) -> bool {
+        self.same_child_with(x, y, None, a, b)
+    }
+
+    /// [`NodeBuilder::same_child`], with `y`'s changed factor given when the caller built it
+    /// before ([`NodeBuilder::changed_factor`]): a kept node meets many candidates, and its
+    /// factor need not be rebuilt for each.
+    pub fn same_child_with(
+        &self,
+        x: (u32, u32),
+        y: (u32, u32),
+        y_factor: Option<&[f64]>,
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> bool {
         if !self.forward.is_identity() {
             self.build_belief(x, a);
             self.build_belief(y, b);
@@ -121,7 +135,15 @@ impl NodeBuilder<'_> {
                 k
             })
         };
-        let (kx, ky) = (changed(x, a), changed(y, b));
+        let kx = changed(x, a);
+        let ky = match y_factor {
+            Some(built) => {
+                let k = self.infos.get(y.1 as usize - 1).factor;
+                b[self.layout.range(k)].copy_from_slice(built);
+                Some(k)
+            }
+            None => changed(y, b),
+        };
         let row = |parent: u32| {
             let p = parent as usize * width;
             &self.parents.beliefs[p..p + width]
@@ -167,15 +189,36 @@ impl NodeBuilder<'_> {
     pub fn merges(
         &self,
         origin: (u32, u32),
-        found: (u32, u32),
+        (found, found_factor): ((u32, u32), Option<&[f64]>),
         kept: impl IntoIterator<Item = ((u32, u32), bool)>,
         given: bool,
         (a, b): (&mut [f64], &mut [f64]),
     ) -> bool {
-        self.same_child(origin, found, a, b)
+        self.same_child_with(origin, found, found_factor, a, b)
             || kept
                 .into_iter()
                 .any(|(edge, bit)| bit == given && self.same_child(origin, edge, a, b))
+    }
+
+    /// Appends to `out` the factor that the edge `origin` changes, as its child holds it,
+    /// for [`NodeBuilder::same_child_with`]; `false` (nothing appended) for null
+    /// information, or when T_H is not the identity.
+    pub fn changed_factor(&self, (parent, key): (u32, u32), out: &mut Vec<f64>) -> bool {
+        if key == NULL_KEY || !self.forward.is_identity() {
+            return false;
+        }
+        let j = key as usize - 1;
+        let r = self.layout.range(self.infos.get(j).factor);
+        let p = parent as usize * self.layout.len();
+        let at = out.len();
+        out.resize(at + r.len(), 0.0);
+        jeffrey_into(
+            &self.parents.beliefs[p + r.start..p + r.end],
+            self.infos.mask(j),
+            self.parent_marginals[j],
+            &mut out[at..],
+        );
+        true
     }
 
     /// The child's belief, factor entropies and weighted entropy.
@@ -450,6 +493,15 @@ mod tests {
                         builder.same_child(x, y, &mut a, &mut b),
                         expected,
                         "{x:?} {y:?}"
+                    );
+                    let mut built = Vec::new();
+                    let y_factor = builder
+                        .changed_factor(y, &mut built)
+                        .then_some(built.as_slice());
+                    assert_eq!(
+                        builder.same_child_with(x, y, y_factor, &mut a, &mut b),
+                        expected,
+                        "{x:?} {y:?} with y's factor built"
                     );
                 }
             }
