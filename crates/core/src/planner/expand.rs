@@ -248,32 +248,29 @@ pub(crate) fn expand_node(
     forward_into(ctx.layout, ctx.forward, belief, &mut scratch.forwarded);
     scratch.forwarded_hash = None;
     scratch.child_hashes_known = false;
+    let terms = NodeTerms {
+        node,
+        entropy,
+        factor_entropy,
+        g,
+        previous_given,
+    };
     // Compiled twice, so that layers without child hashes pay nothing per edge for them.
     match ctx.score.entropy_form() {
-        Some(es) if ctx.child_hashes => expand_entropy::<true>(
-            ctx,
-            es,
-            scratch,
-            node,
-            entropy,
-            factor_entropy,
-            g,
-            previous_given,
-            out,
-        ),
-        Some(es) => expand_entropy::<false>(
-            ctx,
-            es,
-            scratch,
-            node,
-            entropy,
-            factor_entropy,
-            g,
-            previous_given,
-            out,
-        ),
+        Some(es) if ctx.child_hashes => expand_entropy::<true>(ctx, es, scratch, &terms, out),
+        Some(es) => expand_entropy::<false>(ctx, es, scratch, &terms, out),
         None => expand_generic(ctx, scratch, node, belief, g, previous_given, out),
     }
+}
+
+/// The node being expanded: its index, weighted entropy (in all and per factor), path
+/// score and history bit.
+struct NodeTerms<'n> {
+    node: u32,
+    entropy: f64,
+    factor_entropy: &'n [f64],
+    g: f64,
+    previous_given: bool,
 }
 
 /// Marginal of information `j` under the forwarded belief.
@@ -284,19 +281,21 @@ fn forwarded_mass(ctx: &LayerContext<'_>, forwarded: &[f64], j: usize) -> f64 {
     info.values.iter().map(|&v| forwarded[base + v]).sum()
 }
 
-#[allow(clippy::too_many_arguments)]
 #[allow(clippy::needless_range_loop)] // `prepare_factor` needs the scratch, not a borrow of it
 fn expand_entropy<const HASHES: bool>(
     ctx: &LayerContext<'_>,
     es: &EntropyScore,
     s: &mut Scratch,
-    node: u32,
-    entropy_before: f64,
-    factor_entropy_before: &[f64],
-    g: f64,
-    previous_given: bool,
+    terms: &NodeTerms<'_>,
     out: &mut [Candidate],
 ) -> (usize, u64, u64) {
+    let &NodeTerms {
+        node,
+        entropy: entropy_before,
+        factor_entropy: factor_entropy_before,
+        g,
+        previous_given,
+    } = terms;
     let layout = ctx.layout;
     let w = es.weights().as_flat();
     let identity = ctx.forward.is_identity();
