@@ -265,10 +265,12 @@ impl InfoPlanner {
                 && rayon::current_num_threads() > 1;
             // Exact mode on several threads merges identical children by shard, in parallel.
             let sharded = exact && parallel;
+            // Memo entries hold child hashes in sharded layers only: a change of kind starts
+            // every factor afresh.
             let memo_hashes = sharded;
             renew_versions(
                 &mut factor_versions,
-                (memo_hashes_before != Some(memo_hashes)).then_some(()),
+                memo_hashes_before != Some(memo_hashes),
                 &factor_infos,
                 (&self.ranking.marginals, &self.ranking.parent_marginals),
                 targets.as_deref().map(|all| {
@@ -804,7 +806,7 @@ const PARALLEL_MIN_CANDIDATES: usize = 4096;
 /// informations' marginals (`now` against `before`, bit for bit) or target changed.
 fn renew_versions(
     versions: &mut [u64],
-    all: Option<()>,
+    all: bool,
     factor_infos: &[Vec<u32>],
     (now, before): (&[f64], &[f64]),
     targets: Option<(&[f64], Option<&[f64]>)>,
@@ -812,7 +814,7 @@ fn renew_versions(
     let fresh = next_memo_id();
     let same_bits = |a: f64, b: f64| a.to_bits() == b.to_bits();
     for (k, version) in versions.iter_mut().enumerate() {
-        let kept = all.is_none()
+        let kept = !all
             && factor_infos[k]
                 .iter()
                 .all(|&j| same_bits(now[j as usize], before[j as usize]))
