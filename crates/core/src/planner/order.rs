@@ -141,14 +141,17 @@ impl<E: Entry> GroupList<E> {
 /// quickselect, which moves entries on every partition.
 fn move_best_to_front<E: Entry>(list: &mut [E], h: usize, best: &mut BinaryHeap<u128>) {
     best.clear();
-    for e in list.iter() {
+    let (first, rest) = list.split_at(h.min(list.len()));
+    best.extend(first.iter().map(Entry::key));
+    // The heap's highest key, kept in a local: most entries fail this one compare.
+    let mut worst = best.peek().copied().unwrap_or(0);
+    for e in rest {
         let key = e.key();
-        if best.len() < h {
-            best.push(key);
-        } else if let Some(mut worst) = best.peek_mut()
-            && key < *worst
-        {
-            *worst = key;
+        if key < worst {
+            if let Some(mut top) = best.peek_mut() {
+                *top = key;
+            }
+            worst = best.peek().copied().unwrap_or(0);
         }
     }
     let Some(&cut) = best.peek() else { return };
