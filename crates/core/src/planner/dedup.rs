@@ -9,7 +9,7 @@
 //! thread count (and equal the serial walk's, which the thread-count tests check).
 
 use super::expand::NULL_KEY;
-use super::layer::NodeBuilder;
+use super::layer::{KeptFactors, NodeBuilder};
 use super::order::key_parts;
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
@@ -93,8 +93,6 @@ pub(crate) struct Survivor {
     pub total: f64,
     pub origin: (u32, u32),
     pub given: bool,
-    /// Where its changed factor, built once, lies in its shard's `factors`.
-    factor: Option<(u32, u32)>,
 }
 
 /// One shard's work and results, reused from layer to layer.
@@ -102,8 +100,8 @@ pub(crate) struct Survivor {
 pub(crate) struct Shard {
     entries: Vec<HashedEntry>,
     pub survivors: Vec<Survivor>,
-    /// The survivors' changed factors, back to back.
-    factors: Vec<f64>,
+    /// The survivors' changed factors, for merge checks.
+    factors: KeptFactors,
     seen: SeenMap,
     pub merged: u64,
 }
@@ -147,13 +145,10 @@ impl Shard {
             let origin = (node, key);
             let duplicate = match self.seen.get(&(e.hash, given)) {
                 Some(&n) => {
-                    let found = &self.survivors[n as usize];
-                    let factor = found
-                        .factor
-                        .map(|(from, to)| &self.factors[from as usize..to as usize]);
+                    let found = self.survivors[n as usize].origin;
                     ctx.builder.merges(
                         origin,
-                        (found.origin, factor),
+                        (found, self.factors.get(n as usize, found, ctx.builder)),
                         self.survivors.iter().map(|m| (m.origin, m.given)),
                         given,
                         (&mut *a, &mut *b),
@@ -168,15 +163,12 @@ impl Shard {
             self.seen
                 .entry((e.hash, given))
                 .or_insert(self.survivors.len() as u32);
-            let from = self.factors.len() as u32;
-            let built = ctx.builder.changed_factor(origin, &mut self.factors);
-            let factor = built.then_some((from, self.factors.len() as u32));
+            self.factors.push();
             self.survivors.push(Survivor {
                 key: e.key,
                 total: e.total,
                 origin,
                 given,
-                factor,
             });
         }
     }

@@ -469,8 +469,7 @@ fn updated_factor_hash(ctx: &LayerContext<'_>, s: &mut Scratch, k: usize, j: usi
     s.edge_factor.clear();
     s.edge_factor
         .extend_from_slice(&s.forwarded[ctx.layout.range(k)]);
-    jeffrey_update(&mut s.edge_factor, ctx.infos.mask(j), ctx.marginals[j]);
-    factor_hash(k, &s.edge_factor)
+    super::layer::updated_factor_hash(k, &mut s.edge_factor, ctx.infos.mask(j), ctx.marginals[j])
 }
 
 /// What information `j` on factor `k` does to the forwarded belief in `s` (see

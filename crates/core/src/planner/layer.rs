@@ -122,16 +122,8 @@ impl NodeBuilder<'_> {
         let width = self.layout.len();
         let changed = |(parent, key): (u32, u32), out: &mut [f64]| {
             (key != NULL_KEY).then(|| {
-                let j = key as usize - 1;
-                let k = self.infos.get(j).factor;
-                let r = self.layout.range(k);
-                let p = parent as usize * width;
-                jeffrey_into(
-                    &self.parents.beliefs[p + r.start..p + r.end],
-                    self.infos.mask(j),
-                    self.parent_marginals[j],
-                    &mut out[r],
-                );
+                let k = self.infos.get(key as usize - 1).factor;
+                self.edge_factor_into((parent, key), &mut out[self.layout.range(k)]);
                 k
             })
         };
@@ -203,22 +195,33 @@ impl NodeBuilder<'_> {
     /// Appends to `out` the factor that the edge `origin` changes, as its child holds it,
     /// for [`NodeBuilder::same_child_with`]; `false` (nothing appended) for null
     /// information, or when T_H is not the identity.
-    pub fn changed_factor(&self, (parent, key): (u32, u32), out: &mut Vec<f64>) -> bool {
-        if key == NULL_KEY || !self.forward.is_identity() {
+    pub fn changed_factor(&self, origin: (u32, u32), out: &mut Vec<f64>) -> bool {
+        if origin.1 == NULL_KEY || !self.forward.is_identity() {
             return false;
         }
+        let size = self
+            .layout
+            .range(self.infos.get(origin.1 as usize - 1).factor)
+            .len();
+        let at = out.len();
+        out.resize(at + size, 0.0);
+        self.edge_factor_into(origin, &mut out[at..]);
+        true
+    }
+
+    /// Jeffrey's rule for information `key` (not null) on its factor of `parent`'s belief,
+    /// written into `out` (the factor's size); with an identity T_H, the child's factor.
+    #[inline(always)] // the merge checks call it for every candidate
+    fn edge_factor_into(&self, (parent, key): (u32, u32), out: &mut [f64]) {
         let j = key as usize - 1;
         let r = self.layout.range(self.infos.get(j).factor);
         let p = parent as usize * self.layout.len();
-        let at = out.len();
-        out.resize(at + r.len(), 0.0);
         jeffrey_into(
             &self.parents.beliefs[p + r.start..p + r.end],
             self.infos.mask(j),
             self.parent_marginals[j],
-            &mut out[at..],
+            out,
         );
-        true
     }
 
     /// The child's belief, factor entropies and weighted entropy.
@@ -312,9 +315,16 @@ fn same_values(a: &[f64], b: &[f64]) -> bool {
 /// A belief hash with factor `k`'s term swapped for its value after Jeffrey's rule.
 fn swap_factor_hash(hash: u64, k: usize, factor: &mut [f64], mask: &[bool], q: f64) -> u64 {
     let before = factor_hash(k, factor);
-    jeffrey_update(factor, mask, q);
     hash.wrapping_sub(before)
-        .wrapping_add(factor_hash(k, factor))
+        .wrapping_add(updated_factor_hash(k, factor, mask, q))
+}
+
+/// The hash of factor `k` after Jeffrey's rule with marginal `q` on `mask`, which updates
+/// `factor` in place.
+#[inline]
+pub(crate) fn updated_factor_hash(k: usize, factor: &mut [f64], mask: &[bool], q: f64) -> u64 {
+    jeffrey_update(factor, mask, q);
+    factor_hash(k, factor)
 }
 
 /// The weighted entropy of factor `k` of a flat belief, with its factor weight.
@@ -342,6 +352,57 @@ pub(crate) fn factor_hash(k: usize, values: &[f64]) -> u64 {
     h ^= h >> 33;
     h = h.wrapping_mul(0xff51_afd7_ed55_8ccd);
     h ^ (h >> 33)
+}
+
+/// The changed factors of a layer's kept nodes (in keeping order), each built the first
+/// time a candidate is checked against its node ([`NodeBuilder::same_child_with`]): a
+/// kept node meets many candidates.
+#[derive(Default)]
+pub(crate) struct KeptFactors {
+    spans: Vec<Span>,
+    values: Vec<f64>,
+}
+
+#[derive(Clone, Copy)]
+enum Span {
+    NotBuilt,
+    Null,
+    At(u32, u32),
+}
+
+impl KeptFactors {
+    pub fn clear(&mut self) {
+        self.spans.clear();
+        self.values.clear();
+    }
+
+    /// A node is kept (its factor is built when first asked for).
+    pub fn push(&mut self) {
+        self.spans.push(Span::NotBuilt);
+    }
+
+    /// Kept node `n`'s changed factor, built from its edge `origin` on first use; `None`
+    /// for null information or a T_H that is not the identity.
+    #[inline]
+    pub fn get(
+        &mut self,
+        n: usize,
+        origin: (u32, u32),
+        builder: &NodeBuilder<'_>,
+    ) -> Option<&[f64]> {
+        if let Span::NotBuilt = self.spans[n] {
+            let from = self.values.len() as u32;
+            self.spans[n] = if builder.changed_factor(origin, &mut self.values) {
+                Span::At(from, self.values.len() as u32)
+            } else {
+                Span::Null
+            };
+        }
+        match self.spans[n] {
+            Span::At(from, to) => Some(&self.values[from as usize..to as usize]),
+            _ => None,
+        }
+    }
 }
 
 /// One node's rows in its layer, for the group that expands it.

@@ -220,7 +220,7 @@ impl InfoPlanner {
         let entropy_rows = if entropy_form.is_some() { factors } else { 0 };
         let memo_epoch = next_memo_id();
         let mut factor_versions = vec![0u64; factors];
-        let mut memo_hashes_before = None;
+        let mut sharded_before = None;
         let mut warm: Option<WarmPool> = None;
         for (t, agent) in problem.trajectory.iter().enumerate() {
             if track_live {
@@ -267,10 +267,9 @@ impl InfoPlanner {
             let sharded = exact && parallel;
             // Memo entries hold child hashes in sharded layers only: a change of kind starts
             // every factor afresh.
-            let memo_hashes = sharded;
             renew_versions(
                 &mut factor_versions,
-                memo_hashes_before != Some(memo_hashes),
+                sharded_before != Some(sharded),
                 &factor_infos,
                 (&self.ranking.marginals, &self.ranking.parent_marginals),
                 targets.as_deref().map(|all| {
@@ -281,7 +280,7 @@ impl InfoPlanner {
                     )
                 }),
             );
-            memo_hashes_before = Some(memo_hashes);
+            sharded_before = Some(sharded);
             let ctx = LayerContext {
                 layout: &layout,
                 forward: problem.forward,

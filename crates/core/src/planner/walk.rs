@@ -10,7 +10,7 @@
 use super::PlanStats;
 use super::dedup::{Folding, SeenMap};
 use super::expand::NULL_KEY;
-use super::layer::{Layer, NodeBuilder};
+use super::layer::{KeptFactors, Layer, NodeBuilder};
 use super::order::{GroupOrder, Merger, Phase};
 use crate::error::{CoreError, Result};
 use std::collections::HashSet;
@@ -48,15 +48,9 @@ pub(super) struct WalkBuffers {
     factor_buf: Vec<f64>,
     /// The merge map of a layer.
     seen: SeenMap,
-    /// Kept nodes' changed factors, built the first time a candidate is checked against
-    /// them: where each lies in `kept_factors` ([`NOT_BUILT`], [`NO_FACTOR`] or from << 32
-    /// | to).
-    kept_factor: Vec<u64>,
-    kept_factors: Vec<f64>,
+    /// The kept nodes' changed factors, for merge checks.
+    kept_factors: KeptFactors,
 }
-
-const NOT_BUILT: u64 = u64::MAX;
-const NO_FACTOR: u64 = u64::MAX - 1;
 
 type VisitedSet = HashSet<u64, BuildHasherDefault<Folding>>;
 
@@ -97,11 +91,9 @@ pub(super) fn walk_layer(
         compare,
         factor_buf,
         seen,
-        kept_factor,
         kept_factors,
     } = buffers;
     seen.clear();
-    kept_factor.clear();
     kept_factors.clear();
     // With a history-based score, half the beam is reserved for each history bit, so
     // nodes that may give information next step without the repeat penalty survive.
@@ -172,21 +164,9 @@ pub(super) fn walk_layer(
             }
             Some(&n) => {
                 let n = n as usize;
-                if kept_factor[n] == NOT_BUILT {
-                    let from = kept_factors.len() as u64;
-                    kept_factor[n] = if builder.changed_factor(back[n], kept_factors) {
-                        from << 32 | kept_factors.len() as u64
-                    } else {
-                        NO_FACTOR
-                    };
-                }
-                let factor = (kept_factor[n] != NO_FACTOR).then(|| {
-                    let (from, to) = (kept_factor[n] >> 32, kept_factor[n] & u32::MAX as u64);
-                    &kept_factors[from as usize..to as usize]
-                });
                 builder.merges(
                     (c.node, c.key),
-                    (back[n], factor),
+                    (back[n], kept_factors.get(n, back[n], builder)),
                     back.iter().copied().zip(next.given.iter().copied()),
                     c.given,
                     (&mut *child, &mut *other),
@@ -202,7 +182,7 @@ pub(super) fn walk_layer(
         next.g.push(c.total);
         next.given.push(c.given);
         back.push((c.node, c.key));
-        kept_factor.push(NOT_BUILT);
+        kept_factors.push();
         kept_by_bit[c.given as usize] += 1;
         stats.nodes += 1;
     }
