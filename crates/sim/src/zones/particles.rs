@@ -302,6 +302,19 @@ pub(crate) struct ParticleFilter {
     histogram: CellHistogram,
 }
 
+/// [`visible`] for a point on table `zone`: a table out of the cone's reach is not projected.
+#[inline]
+fn visible_on(
+    scene: &Scene,
+    rec: &EvidenceRecord,
+    (half_size_m, tol_m): (f64, f64),
+    p: V3,
+    zone: usize,
+) -> bool {
+    scene.cone_may_reach_table(rec.cone == ConeKind::Reach, rec.pose, zone)
+        && visible(scene, rec, half_size_m, tol_m, p)
+}
+
 #[inline]
 fn visible(scene: &Scene, rec: &EvidenceRecord, half_size_m: f64, tol_m: f64, p: V3) -> bool {
     let cone: &Cone = match rec.cone {
@@ -467,12 +480,12 @@ impl ParticleFilter {
         let mut total = 0.0;
         let mut changed = false;
         for i in o * n..(o + 1) * n {
-            if visible(
+            if visible_on(
                 scene,
                 rec,
-                self.half_size_m,
-                self.depth_tol_m,
+                (self.half_size_m, self.depth_tol_m),
                 [b.xs[i], b.ys[i], b.zs[i]],
+                b.zones[i] as usize,
             ) {
                 b.weights[i] *= self.fnr;
                 changed = true;
@@ -580,7 +593,7 @@ impl ParticleFilter {
                 let p = [x, y, scene.object_center_z_m];
                 let mut count = 0;
                 for rec in &records {
-                    if visible(scene, rec, self.half_size_m, self.depth_tol_m, p) {
+                    if visible_on(scene, rec, (self.half_size_m, self.depth_tol_m), p, zone) {
                         count += 1;
                         if count >= best.0 {
                             break;

@@ -207,6 +207,21 @@ impl Cone {
         })
     }
 
+    /// Whether some point of the ball of `radius` around `center` may be inside the cone of
+    /// `pose` and within range (false only when none is).
+    fn may_meet_ball(&self, pose: &SensorPose, center: V3, radius: f64) -> bool {
+        let q = sub(center, pose.position_m);
+        let d = norm(q);
+        if d - radius > self.range_m {
+            return false;
+        }
+        if d <= radius {
+            return true;
+        }
+        let angle = (dot(q, pose.forward) / d).clamp(-1.0, 1.0).acos();
+        angle <= self.half_angle_rad + (radius / d).asin()
+    }
+
     /// True when `p` is inside the cone of `pose` and within range.
     #[inline]
     pub fn contains(&self, pose: &SensorPose, p: V3) -> bool {
@@ -249,6 +264,10 @@ pub struct Scene {
     /// Per table, the poses whose view cone could reach some of it (a range test).
     #[serde(skip)]
     pub(crate) table_view_poses: Vec<Vec<u16>>,
+    /// Per cone (view, then reach), pose and table: whether the cone at the pose can reach
+    /// some of the table (the same range test).
+    #[serde(skip)]
+    cone_tables: Vec<bool>,
     /// Per table, its frame (from `tables`).
     #[serde(skip)]
     frames: Vec<TableFrame>,
@@ -290,26 +309,23 @@ impl Scene {
         let reach = Cone::new(cfg.reach_half_angle_deg, cfg.reach_range_m);
         let object_center_z_m = cfg.table_height_m + h;
         let poses = poses::candidate_poses(cfg, &tables, support_half_m, object_center_z_m);
-        let diag = (hw * hw + hd * hd).sqrt();
-        let table_view_poses = tables
-            .iter()
+        // Every table point fits in a ball of this radius around the table's top centre.
+        let radius = (hw * hw + hd * hd).sqrt() + h;
+        let mut cone_tables = Vec::with_capacity(2 * poses.len() * tables.len());
+        for cone in [&view, &reach] {
+            for pose in &poses {
+                cone_tables.extend(
+                    tables
+                        .iter()
+                        .map(|t| cone.may_meet_ball(pose, t.top_center_m, radius)),
+                );
+            }
+        }
+        let n_tables = tables.len();
+        let table_view_poses = (0..n_tables)
             .map(|t| {
                 (0..poses.len())
-                    .filter(|&k| {
-                        // The table fits in a ball around its top centre; the pose can see
-                        // some of it only if that ball meets the cone (range and angle).
-                        let radius = diag + h;
-                        let q = sub(t.top_center_m, poses[k].position_m);
-                        let d = norm(q);
-                        if d - radius > view.range_m {
-                            return false;
-                        }
-                        if d <= radius {
-                            return true;
-                        }
-                        let angle = (dot(q, poses[k].forward) / d).clamp(-1.0, 1.0).acos();
-                        angle <= view.half_angle_rad + (radius / d).asin()
-                    })
+                    .filter(|&k| cone_tables[k * n_tables + t])
                     .map(|k| k as u16)
                     .collect()
             })
@@ -325,6 +341,7 @@ impl Scene {
             view,
             reach,
             table_view_poses,
+            cone_tables,
             frames,
         };
         scene.check_coverage()?;
@@ -339,6 +356,14 @@ impl Scene {
     /// Number of candidate poses (home included).
     pub fn n_poses(&self) -> usize {
         self.poses.len()
+    }
+
+    /// Whether the view cone (`reach` false) or the reach cone at pose `pose` can reach some
+    /// part of table `table`; when not, no point on it is inside the cone.
+    #[inline]
+    pub(crate) fn cone_may_reach_table(&self, reach: bool, pose: usize, table: usize) -> bool {
+        let n = self.tables.len();
+        self.cone_tables[(usize::from(reach) * self.poses.len() + pose) * n + table]
     }
 
     /// The poses whose view cone can reach some part of table `table`.
@@ -426,5 +451,49 @@ impl Scene {
             u.abs() <= self.support_half_m[0] + margin_m
                 && v.abs() <= self.support_half_m[1] + margin_m
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The cone culling never drops a table point that the cone holds: for 5 and 10 zones,
+    /// every pose, both cones and a 21 × 21 grid over every table's support region. It does
+    /// cull (else the test would pass on an all-true table).
+    #[test]
+    fn a_table_out_of_a_cones_reach_holds_no_point_of_that_cone() {
+        for n_zones in [5, 10] {
+            let cfg = ZonesConfig {
+                n_zones,
+                ..ZonesConfig::default()
+            };
+            let scene = Scene::new(&cfg).unwrap();
+            let mut culled = 0;
+            for (k, pose) in scene.poses.iter().enumerate() {
+                for (reach, cone) in [(false, &scene.view), (true, &scene.reach)] {
+                    for (t, frame) in scene.frames.iter().enumerate() {
+                        if scene.cone_may_reach_table(reach, k, t) {
+                            continue;
+                        }
+                        culled += 1;
+                        let [su, sv] = scene.support_half_m;
+                        for i in 0..=20 {
+                            for j in 0..=20 {
+                                let u = -su + 2.0 * su * i as f64 / 20.0;
+                                let v = -sv + 2.0 * sv * j as f64 / 20.0;
+                                let (x, y) = frame.to_world(u, v);
+                                let p = [x, y, scene.object_center_z_m];
+                                assert!(!cone.contains(pose, p), "pose {k} table {t} {p:?}");
+                            }
+                        }
+                    }
+                }
+            }
+            assert!(
+                culled > scene.n_poses(),
+                "{n_zones} zones: only {culled} culled"
+            );
+        }
     }
 }
