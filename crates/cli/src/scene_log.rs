@@ -64,11 +64,20 @@ impl Domain for SceneCapture {
         action: &Self::Action,
         observation: &Self::Observation,
     ) -> Self::Belief {
-        let next = self.inner.update(belief, action, observation);
-        if std::mem::take(&mut self.executed) {
-            *self.latest.borrow_mut() = Some(self.inner.visual_state(&next));
-        }
+        let mut next = belief.clone();
+        self.update_in_place(&mut next, action, observation);
         next
+    }
+    fn update_in_place(
+        &mut self,
+        belief: &mut Self::Belief,
+        action: &Self::Action,
+        observation: &Self::Observation,
+    ) {
+        self.inner.update_in_place(belief, action, observation);
+        if std::mem::take(&mut self.executed) {
+            *self.latest.borrow_mut() = Some(self.inner.visual_state(belief));
+        }
     }
     fn violates(&self, predicted: &Self::Observation, actual: &Self::Observation) -> bool {
         self.inner.violates(predicted, actual)

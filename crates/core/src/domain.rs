@@ -69,6 +69,18 @@ pub trait Domain {
         observation: &Self::Observation,
     ) -> Self::Belief;
 
+    /// [`Domain::update`] in place, for when the belief before is not needed again (the
+    /// runner's filter along the predicted trajectory and after each real step). The
+    /// default clones; a domain with a large belief can update it where it is.
+    fn update_in_place(
+        &mut self,
+        belief: &mut Self::Belief,
+        action: &Self::Action,
+        observation: &Self::Observation,
+    ) {
+        *belief = self.update(belief, action, observation);
+    }
+
     /// True when `actual` violates the determinization that predicted `predicted`.
     fn violates(&self, predicted: &Self::Observation, actual: &Self::Observation) -> bool;
 

@@ -188,7 +188,7 @@ pub fn run_episode<D: Domain>(
         };
         let predicted = domain.predict(&belief, &action);
         let outcome = domain.execute(&action)?;
-        belief = domain.update(&belief, &action, &outcome.observation);
+        domain.update_in_place(&mut belief, &action, &outcome.observation);
         if plans.infos_ahead.is_empty() && !plans.pending.is_empty() {
             // The information window is used up: plan the next one from B_H now.
             plans.replan(
@@ -337,7 +337,7 @@ impl<D: Domain> Plans<'_, D> {
             let mut b = belief.clone();
             for a in &plan {
                 let o = domain.predict(&b, a);
-                b = domain.update(&b, a, &o);
+                domain.update_in_place(&mut b, a, &o);
                 self.pending.push_back(domain.human_facing(&b));
             }
             self.actions = plan.into();

@@ -361,6 +361,15 @@ impl Domain for GridDomain {
         next
     }
 
+    fn update_in_place(
+        &mut self,
+        belief: &mut GridBelief,
+        action: &GridAction,
+        observation: &GridObservation,
+    ) {
+        self.model.update_in_place(belief, action, observation);
+    }
+
     fn violates(&self, predicted: &GridObservation, actual: &GridObservation) -> bool {
         predicted != actual
     }

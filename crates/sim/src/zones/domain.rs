@@ -267,19 +267,28 @@ impl Domain for ZonesDomain {
     fn update(
         &mut self,
         belief: &ZonesBelief,
-        _action: &ZonesAction,
+        action: &ZonesAction,
         observation: &ZonesObservation,
     ) -> ZonesBelief {
         let mut b = belief.clone();
+        self.update_in_place(&mut b, action, observation);
+        b
+    }
+
+    fn update_in_place(
+        &mut self,
+        b: &mut ZonesBelief,
+        _action: &ZonesAction,
+        observation: &ZonesObservation,
+    ) {
         match observation {
-            ZonesObservation::Moved { pose } => self.filter.apply_move(&mut b, *pose),
-            ZonesObservation::Detect(d) => self.filter.apply_detect(&self.scene, &mut b, d),
+            ZonesObservation::Moved { pose } => self.filter.apply_move(b, *pose),
+            ZonesObservation::Detect(d) => self.filter.apply_detect(&self.scene, b, d),
             ZonesObservation::Recover { recovered } => {
                 self.filter
-                    .apply_recover(&self.scene, &mut b, recovered.as_ref())
+                    .apply_recover(&self.scene, b, recovered.as_ref())
             }
         }
-        b
     }
 
     fn violates(&self, predicted: &ZonesObservation, actual: &ZonesObservation) -> bool {
