@@ -460,10 +460,13 @@ impl ParticleFilter {
         if reset {
             // Sensor resetting: the particles come from the detection's likelihood.
             let w = 1.0 / n as f64;
+            let mut hint = usize::MAX;
             for i in r {
                 let dx: f64 = StandardNormal.sample(&mut self.rng);
                 let dy: f64 = StandardNormal.sample(&mut self.rng);
-                let (zone, x, yy) = scene.snap(y[0] + self.sigma_m * dx, y[1] + self.sigma_m * dy);
+                let (zone, x, yy) =
+                    scene.snap_near(hint, y[0] + self.sigma_m * dx, y[1] + self.sigma_m * dy);
+                hint = zone;
                 b.xs[i] = x;
                 b.ys[i] = yy;
                 b.zs[i] = scene.object_center_z_m;

@@ -271,6 +271,9 @@ pub struct Scene {
     /// Per table, its frame (from `tables`).
     #[serde(skip)]
     frames: Vec<TableFrame>,
+    /// No point lies in two tables' support regions.
+    #[serde(skip)]
+    disjoint_supports: bool,
 }
 
 impl Scene {
@@ -330,7 +333,15 @@ impl Scene {
                     .collect()
             })
             .collect();
-        let frames = tables.iter().map(TableFrame::of).collect();
+        let frames: Vec<TableFrame> = tables.iter().map(TableFrame::of).collect();
+        // Disjoint when the circles around the support regions are: a sufficient test.
+        let support_radius = (support_half_m[0].powi(2) + support_half_m[1].powi(2)).sqrt();
+        let disjoint_supports = frames.iter().enumerate().all(|(i, a)| {
+            frames[i + 1..].iter().all(|b| {
+                let (dx, dy) = (a.center[0] - b.center[0], a.center[1] - b.center[1]);
+                (dx * dx + dy * dy).sqrt() > 2.0 * support_radius
+            })
+        });
         let scene = Self {
             tables,
             ring_radius_m,
@@ -343,6 +354,7 @@ impl Scene {
             table_view_poses,
             cone_tables,
             frames,
+            disjoint_supports,
         };
         scene.check_coverage()?;
         Ok(scene)
@@ -430,6 +442,23 @@ impl Scene {
         (best.0, best.1, best.2)
     }
 
+    /// [`Scene::snap`], trying table `hint` first: when the support regions are disjoint and
+    /// (x, y) lies in `hint`'s, no other table can be as near, and the answer is the one
+    /// `snap` gives. Consecutive draws around one detection mostly land on one table.
+    pub(crate) fn snap_near(&self, hint: usize, x: f64, y: f64) -> (usize, f64, f64) {
+        if self.disjoint_supports
+            && let Some(t) = self.frames.get(hint)
+        {
+            let (u, v) = t.to_local(x, y);
+            let [su, sv] = self.support_half_m;
+            if u == u.clamp(-su, su) && v == v.clamp(-sv, sv) {
+                let (wx, wy) = t.to_world(u, v);
+                return (hint, wx, wy);
+            }
+        }
+        self.snap(x, y)
+    }
+
     /// Clamp (x, y) onto table `zone`'s support region.
     #[inline]
     pub(crate) fn clamp_to(&self, zone: usize, x: f64, y: f64) -> (f64, f64) {
@@ -494,6 +523,36 @@ mod tests {
                 culled > scene.n_poses(),
                 "{n_zones} zones: only {culled} culled"
             );
+        }
+    }
+
+    /// Snapping from a hint gives what a plain snap gives, whatever the hint, for points on,
+    /// near and far from the tables; the hint's shortcut is taken (the supports are
+    /// disjoint) for 5 and 10 zones.
+    #[test]
+    fn snapping_from_a_hint_gives_the_plain_snap() {
+        use rand::SeedableRng;
+        for n_zones in [5, 10] {
+            let cfg = ZonesConfig {
+                n_zones,
+                ..ZonesConfig::default()
+            };
+            let scene = Scene::new(&cfg).unwrap();
+            assert!(scene.disjoint_supports, "{n_zones} zones");
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+            let mut inside = 0;
+            for i in 0..4000 {
+                let (zone, x, y) = scene.sample_uniform(&mut rng);
+                let spread = [0.0, 0.01, 0.05, 0.5][i % 4];
+                let x = x + spread * rng.random_range(-1.0..1.0);
+                let y = y + spread * rng.random_range(-1.0..1.0);
+                let plain = scene.snap(x, y);
+                inside += usize::from(plain.0 == zone && (plain.1, plain.2) != (x, y));
+                for hint in [zone, (zone + 1) % n_zones, n_zones] {
+                    assert_eq!(scene.snap_near(hint, x, y), plain, "{x} {y} hint {hint}");
+                }
+            }
+            assert!(inside > 0);
         }
     }
 }
