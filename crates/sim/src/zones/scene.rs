@@ -487,17 +487,22 @@ impl Scene {
 mod tests {
     use super::*;
 
+    /// The scene of the default config with `n_zones` tables.
+    fn scene_with(n_zones: usize) -> Scene {
+        let cfg = ZonesConfig {
+            n_zones,
+            ..ZonesConfig::default()
+        };
+        Scene::new(&cfg).unwrap()
+    }
+
     /// The cone culling never drops a table point that the cone holds: for 5 and 10 zones,
     /// every pose, both cones and a 21 × 21 grid over every table's support region. It does
     /// cull (else the test would pass on an all-true table).
     #[test]
     fn a_table_out_of_a_cones_reach_holds_no_point_of_that_cone() {
         for n_zones in [5, 10] {
-            let cfg = ZonesConfig {
-                n_zones,
-                ..ZonesConfig::default()
-            };
-            let scene = Scene::new(&cfg).unwrap();
+            let scene = scene_with(n_zones);
             let mut culled = 0;
             for (k, pose) in scene.poses.iter().enumerate() {
                 for (reach, cone) in [(false, &scene.view), (true, &scene.reach)] {
@@ -533,11 +538,7 @@ mod tests {
     fn snapping_from_a_hint_gives_the_plain_snap() {
         use rand::SeedableRng;
         for n_zones in [5, 10] {
-            let cfg = ZonesConfig {
-                n_zones,
-                ..ZonesConfig::default()
-            };
-            let scene = Scene::new(&cfg).unwrap();
+            let scene = scene_with(n_zones);
             assert!(scene.disjoint_supports, "{n_zones} zones");
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
             let mut inside = 0;
