@@ -422,14 +422,21 @@ impl Scene {
         (zone, x, y)
     }
 
+    /// (x, y) in the coordinates of the table of frame `t`, and that point clamped onto its
+    /// support region.
+    #[inline]
+    fn local_and_clamped(&self, t: TableFrame, x: f64, y: f64) -> ((f64, f64), (f64, f64)) {
+        let (u, v) = t.to_local(x, y);
+        let [su, sv] = self.support_half_m;
+        ((u, v), (u.clamp(-su, su), v.clamp(-sv, sv)))
+    }
+
     /// The support point nearest to (x, y): clamped onto each table's support region, the
     /// nearest of those. Returns (zone, x, y).
     pub fn snap(&self, x: f64, y: f64) -> (usize, f64, f64) {
         let mut best = (0, x, y, f64::INFINITY);
-        for (k, t) in self.frames.iter().enumerate() {
-            let (u, v) = t.to_local(x, y);
-            let cu = u.clamp(-self.support_half_m[0], self.support_half_m[0]);
-            let cv = v.clamp(-self.support_half_m[1], self.support_half_m[1]);
+        for (k, &t) in self.frames.iter().enumerate() {
+            let ((u, v), (cu, cv)) = self.local_and_clamped(t, x, y);
             let d2 = (u - cu).powi(2) + (v - cv).powi(2);
             if d2 < best.3 {
                 let (wx, wy) = t.to_world(cu, cv);
@@ -447,12 +454,11 @@ impl Scene {
     /// `snap` gives. Consecutive draws around one detection mostly land on one table.
     pub(crate) fn snap_near(&self, hint: usize, x: f64, y: f64) -> (usize, f64, f64) {
         if self.disjoint_supports
-            && let Some(t) = self.frames.get(hint)
+            && let Some(&t) = self.frames.get(hint)
         {
-            let (u, v) = t.to_local(x, y);
-            let [su, sv] = self.support_half_m;
-            if u == u.clamp(-su, su) && v == v.clamp(-sv, sv) {
-                let (wx, wy) = t.to_world(u, v);
+            let (local, clamped) = self.local_and_clamped(t, x, y);
+            if local == clamped {
+                let (wx, wy) = t.to_world(clamped.0, clamped.1);
                 return (hint, wx, wy);
             }
         }
@@ -462,14 +468,12 @@ impl Scene {
     /// Clamp (x, y) onto table `zone`'s support region.
     #[inline]
     pub(crate) fn clamp_to(&self, zone: usize, x: f64, y: f64) -> (f64, f64) {
-        let t = &self.frames[zone];
-        let (u, v) = t.to_local(x, y);
-        let cu = u.clamp(-self.support_half_m[0], self.support_half_m[0]);
-        let cv = v.clamp(-self.support_half_m[1], self.support_half_m[1]);
-        if cu == u && cv == v {
+        let t = self.frames[zone];
+        let (local, clamped) = self.local_and_clamped(t, x, y);
+        if local == clamped {
             (x, y)
         } else {
-            t.to_world(cu, cv)
+            t.to_world(clamped.0, clamped.1)
         }
     }
 
