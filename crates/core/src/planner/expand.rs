@@ -5,6 +5,7 @@ use crate::belief::Layout;
 use crate::entropy::neg_p_ln_p;
 use crate::human::{ForwardModel, IDENTITY_TOLERANCE, jeffrey_update};
 use crate::info::InfoSpace;
+use crate::planner::estimate::potential;
 use crate::planner::factor_memo::{FactorMemo, InfoOutcome};
 use crate::planner::layer::{belief_hash, factor_hash};
 use crate::score::{EntropyScore, Score};
@@ -219,16 +220,6 @@ fn prepare_factor(es: &EntropyScore, w: &[f64], layout: &Layout, s: &mut Scratch
     s.factor_mass[k] = mass;
     s.factor_stamp[k] = s.stamp;
     -es.weights().factor_weight(k) * wlog
-}
-
-#[inline]
-fn potential(score: &EntropyScore, remaining: f64) -> f64 {
-    let p = score.params();
-    if remaining >= p.threshold {
-        p.f.apply(remaining).max(0.0)
-    } else {
-        0.0
-    }
 }
 
 /// Expands one node into `out`; returns the number of candidates written and the number of

@@ -24,10 +24,12 @@
 
 mod brute;
 mod dedup;
+mod estimate;
 mod expand;
 mod factor_memo;
 mod layer;
 mod order;
+mod pool;
 mod ranking;
 mod search;
 mod walk;
@@ -36,6 +38,7 @@ pub use brute::brute_force;
 pub use search::InfoPlanner;
 
 use crate::belief::FactoredBelief;
+use crate::error::{CoreError, Result};
 use crate::human::ForwardModel;
 use crate::info::InfoSpace;
 use crate::score::Score;
@@ -122,4 +125,48 @@ pub struct InfoPlan {
     pub score: f64,
     /// Search statistics.
     pub stats: PlanStats,
+}
+
+impl PlanProblem<'_> {
+    /// Checks the problem against the mode: a positive limit, every belief of τ on the start
+    /// belief's layout, the weights and informations on it too.
+    pub(crate) fn check(&self, mode: PlanMode) -> Result<()> {
+        let layout = self.start.layout();
+        match mode {
+            PlanMode::Exact { max_nodes: 0 } => {
+                return Err(CoreError::OutOfRange {
+                    name: "max_nodes".into(),
+                    found: "0".into(),
+                    allowed: ">= 1".into(),
+                });
+            }
+            PlanMode::Pruned { beam_width: 0 } => {
+                return Err(CoreError::OutOfRange {
+                    name: "beam_width".into(),
+                    found: "0".into(),
+                    allowed: ">= 1".into(),
+                });
+            }
+            _ => {}
+        }
+        for (t, b) in self.trajectory.iter().enumerate() {
+            if b.layout() != layout {
+                return Err(CoreError::Shape {
+                    what: format!("agent_belief_trajectory[{t}]"),
+                    detail: format!(
+                        "factor sizes {:?} do not match start_belief's {:?}",
+                        b.layout().sizes(),
+                        layout.sizes()
+                    ),
+                });
+            }
+        }
+        if let Some(es) = self.score.entropy_form() {
+            es.weights().check_layout(layout, "start_belief")?;
+        }
+        for (j, info) in self.infos.iter().enumerate() {
+            info.check(layout, &format!("info_space[{j}]"))?;
+        }
+        Ok(())
+    }
 }

@@ -1,19 +1,19 @@
 //! The layer-by-layer longest-path search over the DAG of human beliefs.
 
 use super::dedup::{DedupContext, HashedEntry, Numbering, SHARDS, Shard, split_numbering};
+use super::estimate::targets;
 use super::expand::{Candidate, LayerContext, NULL_KEY, Scratch, expand_node};
 use super::factor_memo::next_memo_id;
 use super::layer::{GroupWork, Layer, NodeBuilder, child_hash_of, factor_entropy};
 use super::order::{GroupOrder, order_key};
+use super::pool::{WarmPool, Workers, share_groups};
 use super::ranking::Ranking;
 use super::walk::{AssumedMerges, Walk, WalkBuffers, WalkInput, walk_layer};
 use super::{InfoPlan, PlanMode, PlanProblem, PlanStats};
 use crate::belief::Layout;
 use crate::error::{CoreError, Result};
 use crate::score::EntropyScore;
-use std::collections::VecDeque;
-use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Mutex;
 use std::time::Instant;
 
 /// The information planner. It owns its buffers and reuses them from plan to plan.
@@ -117,53 +117,20 @@ impl InfoPlanner {
     /// Plans information for every timestep of `problem.trajectory`.
     pub fn plan(&mut self, problem: &PlanProblem<'_>) -> Result<InfoPlan> {
         let started = Instant::now();
-        check_problem(problem, self.mode)?;
+        problem.check(self.mode)?;
         let layout = problem.start.layout().clone();
         let width = layout.len();
         let stride = problem.infos.len() + 2;
         let history = problem.score.uses_history();
         let entropy_form = problem.score.entropy_form();
 
-        // Per layer s and factor k, the lowest weighted entropy the agent's belief about k
-        // reaches after s: at best, what the human can still learn about k (no bound when the
-        // plan ends).
         let factors = layout.num_factors();
-        // Weighted entropy of every factor of τ, layer by layer (recomputed only where the
-        // factor changed), then its suffix minimum after each layer.
-        let agent_entropy: Option<Vec<f64>> = match (self.mode, entropy_form) {
-            (PlanMode::Pruned { .. }, Some(es)) => {
-                let steps = problem.trajectory.len();
-                let mut e = vec![0.0; steps * factors];
-                for s in 0..steps {
-                    let b = &problem.trajectory[s];
-                    for k in 0..factors {
-                        e[s * factors + k] =
-                            if s > 0 && b.factor(k) == problem.trajectory[s - 1].factor(k) {
-                                e[(s - 1) * factors + k]
-                            } else {
-                                factor_entropy(es, &layout, b.as_flat(), k)
-                            };
-                    }
-                }
-                Some(e)
+        let targets = match self.mode {
+            PlanMode::Pruned { .. } => {
+                entropy_form.map(|es| targets(es, &layout, problem.trajectory))
             }
-            _ => None,
+            PlanMode::Exact { .. } => None,
         };
-        let targets: Option<Vec<f64>> = agent_entropy.as_ref().map(|e| {
-            let steps = problem.trajectory.len();
-            let mut t = vec![f64::INFINITY; steps * factors];
-            for s in (0..steps.saturating_sub(1)).rev() {
-                for k in 0..factors {
-                    let later = if s + 2 < steps {
-                        t[(s + 1) * factors + k]
-                    } else {
-                        f64::INFINITY
-                    };
-                    t[s * factors + k] = e[(s + 1) * factors + k].min(later);
-                }
-            }
-            t
-        });
 
         let mut stats = PlanStats {
             nodes: 1,
@@ -621,10 +588,6 @@ enum SelectJob<'a> {
     Confirm,
 }
 
-/// The threads a parallel section runs on: this one's scratch, the pool's others' spare
-/// scratch, and the layout scratch is sized for.
-type Workers<'w> = (&'w mut Scratch, &'w Mutex<Vec<Scratch>>, &'w Layout);
-
 /// Exact mode on several threads: numbers the shards' survivors in the documented order as
 /// the next layer's nodes (an error past `limit`), key ranges in parallel.
 fn number_survivors(
@@ -654,138 +617,6 @@ fn number_survivors(
     stats.nodes += kept as u64;
     stats.merged += shards.iter().map(|s| s.merged).sum::<u64>();
     Ok(back)
-}
-
-/// Keeps the pool's other threads awake from the end of one parallel section of a plan to
-/// the start of the next: a sleeping rayon worker takes tens of microseconds to wake on a
-/// virtual machine, a good part of a layer. At the end of a section one spinner per other
-/// thread is spawned; it spins until the next section begins (or the plan ends) and then
-/// returns, so that its thread, awake, takes the new section's work. Spinners never run
-/// other work, and one that lands on the planning thread itself returns at once, so a
-/// spinner can delay another thread by at most one layer and never blocks the plan.
-struct WarmPool {
-    state: Arc<WarmState>,
-}
-
-struct WarmState {
-    section: AtomicU64,
-    stop: AtomicBool,
-    owner: Option<usize>,
-}
-
-impl WarmPool {
-    fn new() -> Self {
-        Self {
-            state: Arc::new(WarmState {
-                section: AtomicU64::new(0),
-                stop: AtomicBool::new(false),
-                owner: rayon::current_thread_index(),
-            }),
-        }
-    }
-
-    /// A parallel section begins: the spinners return.
-    fn begin(&self) {
-        self.state.section.fetch_add(1, Ordering::Release);
-    }
-
-    /// A parallel section has ended: spin the other threads until the next one begins.
-    fn bridge(&self) {
-        let section = self.state.section.load(Ordering::Acquire);
-        for _ in 1..rayon::current_num_threads() {
-            let state = Arc::clone(&self.state);
-            rayon::spawn(move || {
-                if rayon::current_thread_index() == state.owner {
-                    return;
-                }
-                let mut spins = 0u32;
-                while state.section.load(Ordering::Acquire) == section
-                    && !state.stop.load(Ordering::Acquire)
-                {
-                    pause(&mut spins);
-                }
-            });
-        }
-    }
-}
-
-impl Drop for WarmPool {
-    fn drop(&mut self) {
-        self.state.stop.store(true, Ordering::Release);
-    }
-}
-
-/// Runs every group of a layer on this thread and on the pool's others: each takes the next
-/// group from a shared queue, and this thread spins (never sleeps) until the last group is
-/// done. A helper that starts late (its pool busy) finds the queue empty and returns; a
-/// sleeping wait for a latch would cost a wake-up per layer, tens of microseconds on a
-/// virtual machine.
-fn share_groups<W: Send>(
-    works: Vec<W>,
-    scratch: &mut Scratch,
-    spare: &Mutex<Vec<Scratch>>,
-    layout: &Layout,
-    run: &(dyn Fn(&mut Scratch, usize, W) + Sync),
-) {
-    let total = works.len();
-    let queue = Mutex::new(works.into_iter().enumerate().collect::<VecDeque<_>>());
-    let finished = AtomicUsize::new(0);
-    // This thread takes groups from the front and the others from the back, so that
-    // neighbouring groups, whose per-node rows share cache lines at their ends, are rarely
-    // written by two threads at once.
-    let drain = |scratch: &mut Scratch, from_front: bool| {
-        loop {
-            let next = {
-                let mut queue = queue.lock().unwrap_or_else(|e| e.into_inner());
-                if from_front {
-                    queue.pop_front()
-                } else {
-                    queue.pop_back()
-                }
-            };
-            let Some((g, work)) = next else { break };
-            // Counted even if `run` panics, so that the spin below ends and the scope
-            // passes the panic on.
-            let _done = Finished(&finished);
-            run(scratch, g, work);
-        }
-    };
-    rayon::scope(|s| {
-        for _ in 1..rayon::current_num_threads() {
-            s.spawn(|_| {
-                let taken = spare.lock().unwrap_or_else(|e| e.into_inner()).pop();
-                let mut own = taken
-                    .filter(|s| s.width() == layout.len() && s.factors() == layout.num_factors())
-                    .unwrap_or_else(|| Scratch::new(layout));
-                drain(&mut own, false);
-                spare.lock().unwrap_or_else(|e| e.into_inner()).push(own);
-            });
-        }
-        drain(scratch, true);
-        let mut spins = 0u32;
-        while finished.load(Ordering::Acquire) < total {
-            pause(&mut spins);
-        }
-    });
-}
-
-/// One step of a spin-wait: a CPU pause, and every so often a yield to the OS, so that a
-/// thread spinning on an oversubscribed machine lets the one it waits for run.
-pub(super) fn pause(spins: &mut u32) {
-    *spins = spins.wrapping_add(1);
-    if spins.is_multiple_of(128) {
-        std::thread::yield_now();
-    } else {
-        std::hint::spin_loop();
-    }
-}
-
-struct Finished<'a>(&'a AtomicUsize);
-
-impl Drop for Finished<'_> {
-    fn drop(&mut self) {
-        self.0.fetch_add(1, Ordering::Release);
-    }
 }
 
 /// When the last walk assumed at most this many merges, the next walk's are confirmed on
@@ -829,46 +660,6 @@ fn push_factor_entropies(es: &EntropyScore, layout: &Layout, flat: &[f64], out: 
     out.extend((0..layout.num_factors()).map(|k| factor_entropy(es, layout, flat, k)));
 }
 
-fn check_problem(problem: &PlanProblem<'_>, mode: PlanMode) -> Result<()> {
-    let layout = problem.start.layout();
-    match mode {
-        PlanMode::Exact { max_nodes: 0 } => {
-            return Err(CoreError::OutOfRange {
-                name: "max_nodes".into(),
-                found: "0".into(),
-                allowed: ">= 1".into(),
-            });
-        }
-        PlanMode::Pruned { beam_width: 0 } => {
-            return Err(CoreError::OutOfRange {
-                name: "beam_width".into(),
-                found: "0".into(),
-                allowed: ">= 1".into(),
-            });
-        }
-        _ => {}
-    }
-    for (t, b) in problem.trajectory.iter().enumerate() {
-        if b.layout() != layout {
-            return Err(CoreError::Shape {
-                what: format!("agent_belief_trajectory[{t}]"),
-                detail: format!(
-                    "factor sizes {:?} do not match start_belief's {:?}",
-                    b.layout().sizes(),
-                    layout.sizes()
-                ),
-            });
-        }
-    }
-    if let Some(es) = problem.score.entropy_form() {
-        es.weights().check_layout(layout, "start_belief")?;
-    }
-    for (j, info) in problem.infos.iter().enumerate() {
-        info.check(layout, &format!("info_space[{j}]"))?;
-    }
-    Ok(())
-}
-
 /// Outside tests a confirmed speculative walk stands (tests can doubt it, to reach the
 /// re-walk).
 #[cfg(not(test))]
@@ -884,6 +675,7 @@ use tests::doubting_merges;
 mod tests {
     use super::*;
     use crate::prelude::*;
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
     /// Set by a test to make every confirmed speculative walk count as failed, so that the
     /// re-walk (otherwise reached only on a 64-bit hash collision) runs; counts re-walks.

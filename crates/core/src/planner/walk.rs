@@ -287,7 +287,7 @@ impl AssumedMerges {
             if closed {
                 return;
             }
-            super::search::pause(&mut spins);
+            super::pool::pause(&mut spins);
         }
     }
 

@@ -1,0 +1,145 @@
+//! The parallel sections of a plan: a layer's groups (or a walk and its confirmation, or
+//! exact mode's shards) shared between this thread and the pool's others, and the spinners
+//! that keep the others awake from one section to the next.
+
+use super::expand::Scratch;
+use crate::belief::Layout;
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+
+/// The threads a parallel section runs on: this one's scratch, the pool's others' spare
+/// scratch, and the layout scratch is sized for.
+pub(super) type Workers<'w> = (&'w mut Scratch, &'w Mutex<Vec<Scratch>>, &'w Layout);
+
+/// Keeps the pool's other threads awake from the end of one parallel section of a plan to
+/// the start of the next: a sleeping rayon worker takes tens of microseconds to wake on a
+/// virtual machine, a good part of a layer. At the end of a section one spinner per other
+/// thread is spawned; it spins until the next section begins (or the plan ends) and then
+/// returns, so that its thread, awake, takes the new section's work. Spinners never run
+/// other work, and one that lands on the planning thread itself returns at once, so a
+/// spinner can delay another thread by at most one layer and never blocks the plan.
+pub(super) struct WarmPool {
+    state: Arc<WarmState>,
+}
+
+struct WarmState {
+    section: AtomicU64,
+    stop: AtomicBool,
+    owner: Option<usize>,
+}
+
+impl WarmPool {
+    pub(super) fn new() -> Self {
+        Self {
+            state: Arc::new(WarmState {
+                section: AtomicU64::new(0),
+                stop: AtomicBool::new(false),
+                owner: rayon::current_thread_index(),
+            }),
+        }
+    }
+
+    /// A parallel section begins: the spinners return.
+    pub(super) fn begin(&self) {
+        self.state.section.fetch_add(1, Ordering::Release);
+    }
+
+    /// A parallel section has ended: spin the other threads until the next one begins.
+    pub(super) fn bridge(&self) {
+        let section = self.state.section.load(Ordering::Acquire);
+        for _ in 1..rayon::current_num_threads() {
+            let state = Arc::clone(&self.state);
+            rayon::spawn(move || {
+                if rayon::current_thread_index() == state.owner {
+                    return;
+                }
+                let mut spins = 0u32;
+                while state.section.load(Ordering::Acquire) == section
+                    && !state.stop.load(Ordering::Acquire)
+                {
+                    pause(&mut spins);
+                }
+            });
+        }
+    }
+}
+
+impl Drop for WarmPool {
+    fn drop(&mut self) {
+        self.state.stop.store(true, Ordering::Release);
+    }
+}
+
+/// Runs every group of a layer on this thread and on the pool's others: each takes the next
+/// group from a shared queue, and this thread spins (never sleeps) until the last group is
+/// done. A helper that starts late (its pool busy) finds the queue empty and returns; a
+/// sleeping wait for a latch would cost a wake-up per layer, tens of microseconds on a
+/// virtual machine.
+pub(super) fn share_groups<W: Send>(
+    works: Vec<W>,
+    scratch: &mut Scratch,
+    spare: &Mutex<Vec<Scratch>>,
+    layout: &Layout,
+    run: &(dyn Fn(&mut Scratch, usize, W) + Sync),
+) {
+    let total = works.len();
+    let queue = Mutex::new(works.into_iter().enumerate().collect::<VecDeque<_>>());
+    let finished = AtomicUsize::new(0);
+    // This thread takes groups from the front and the others from the back, so that
+    // neighbouring groups, whose per-node rows share cache lines at their ends, are rarely
+    // written by two threads at once.
+    let drain = |scratch: &mut Scratch, from_front: bool| {
+        loop {
+            let next = {
+                let mut queue = queue.lock().unwrap_or_else(|e| e.into_inner());
+                if from_front {
+                    queue.pop_front()
+                } else {
+                    queue.pop_back()
+                }
+            };
+            let Some((g, work)) = next else { break };
+            // Counted even if `run` panics, so that the spin below ends and the scope
+            // passes the panic on.
+            let _done = Finished(&finished);
+            run(scratch, g, work);
+        }
+    };
+    rayon::scope(|s| {
+        for _ in 1..rayon::current_num_threads() {
+            s.spawn(|_| {
+                let taken = spare.lock().unwrap_or_else(|e| e.into_inner()).pop();
+                let mut own = taken
+                    .filter(|s| s.width() == layout.len() && s.factors() == layout.num_factors())
+                    .unwrap_or_else(|| Scratch::new(layout));
+                drain(&mut own, false);
+                spare.lock().unwrap_or_else(|e| e.into_inner()).push(own);
+            });
+        }
+        drain(scratch, true);
+        let mut spins = 0u32;
+        while finished.load(Ordering::Acquire) < total {
+            pause(&mut spins);
+        }
+    });
+}
+
+/// One step of a spin-wait: a CPU pause, and every so often a yield to the OS, so that a
+/// thread spinning on an oversubscribed machine lets the one it waits for run.
+pub(super) fn pause(spins: &mut u32) {
+    *spins = spins.wrapping_add(1);
+    if spins.is_multiple_of(128) {
+        std::thread::yield_now();
+    } else {
+        std::hint::spin_loop();
+    }
+}
+
+struct Finished<'a>(&'a AtomicUsize);
+
+impl Drop for Finished<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_add(1, Ordering::Release);
+    }
+}
