@@ -15,7 +15,7 @@ pub struct Fig2Step {
     pub t: usize,
     /// The agent's action.
     pub action: String,
-    /// B_A[L] after the action.
+    /// B_A\[L\] after the action.
     pub agent_belief: Vec<f64>,
     /// The planned information (text) or null.
     pub info: Option<String>,

@@ -144,7 +144,7 @@ pub fn weighted_entropy_of(p: &[f64], w: &[f64]) -> f64 {
     p.iter().zip(w).map(|(&p, &w)| w * neg_p_ln_p(p)).sum()
 }
 
-/// Weighted entropy of a factored belief: Σ_k v_k S_{w_k}(B[k]).
+/// Weighted entropy of a factored belief: Σ_k v_k S_{w_k}(B\[k\]).
 ///
 /// The belief must have the weights' layout (checked in debug builds; callers that accept
 /// user input check it once with [`Weights::check_layout`]).

@@ -41,7 +41,7 @@ impl Information {
         Self::new(factor, (0..size).filter(|&v| v != value).collect(), text)
     }
 
-    /// The marginal B(i) = Σ_{v ∈ values} B[factor](v).
+    /// The marginal B(i) = Σ_{v ∈ values} B\[factor\](v).
     pub fn marginal(&self, belief: &FactoredBelief) -> f64 {
         let dist = belief.factor(self.factor);
         self.values

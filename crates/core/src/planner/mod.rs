@@ -2,7 +2,7 @@
 //!
 //! Nodes are (human belief, timestep); an edge from (B_H, t) to (B_H', t + 1) exists for every
 //! information i (null included) with B_H' the result of T_H and Jeffrey's rule with the
-//! marginal τ_{B_A}[t](i); its weight is R_H(B_H, B_H'). The plan is the longest weighted path
+//! marginal τ_{B_A}\[t\](i); its weight is R_H(B_H, B_H'). The plan is the longest weighted path
 //! from the root (B_H⁰, 0) to the last layer. The search runs layer by layer: groups of a
 //! layer's nodes are built and expanded in parallel (rayon), candidates are walked in a total
 //! order (a merge of the groups' ordered lists), and
@@ -48,7 +48,7 @@ use serde::Serialize;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum PlanMode {
     /// Every node is kept (identical beliefs still merge). Fails with
-    /// [`CoreError::NodeLimit`](crate::CoreError::NodeLimit) if a layer would exceed `max_nodes`.
+    /// [`CoreError::NodeLimit`] if a layer would exceed `max_nodes`.
     Exact {
         /// The most nodes one layer may hold.
         max_nodes: usize,
