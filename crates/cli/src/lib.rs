@@ -11,6 +11,7 @@ pub mod error;
 pub mod experiment;
 pub mod fig2;
 pub mod learn_cmd;
+pub mod learn_config;
 pub mod mcap_log;
 pub mod problem;
 pub mod records;

@@ -1,0 +1,303 @@
+//! The `[learn]` section of a config (docs/LEARNING.md): what it may hold, checked once
+//! into a [`LearnConfig`] whose every value is in range.
+
+use crate::config::Row;
+use crate::error::bad_input;
+use anyhow::Result;
+use infogive_learn::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// The most episodes a trial may ask for.
+pub const MAX_EPISODES: usize = 100_000;
+/// A window of this many episodes must reach the target ratio to count as recovered.
+pub const RECOVERY_WINDOW: usize = 3;
+/// The fraction of the oracle's score that counts as learned.
+pub const TARGET_RATIO: f64 = 0.9;
+
+/// `[learn.epsilon]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawEpsilon {
+    /// ε at the first episode (default 1).
+    pub start: f64,
+    /// The floor (default 0.01).
+    pub end: f64,
+    /// Episodes from start to end (default 20).
+    pub decay_episodes: f64,
+}
+
+impl Default for RawEpsilon {
+    fn default() -> Self {
+        Self {
+            start: 1.0,
+            end: 0.01,
+            decay_episodes: 20.0,
+        }
+    }
+}
+
+/// `[learn.mlp]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawMlp {
+    /// Hidden widths (default [100, 50]).
+    pub hidden: Vec<usize>,
+    /// Step size (default 0.1).
+    pub learning_rate: f64,
+    /// ℓ2 scale (default 1e-7).
+    pub l2: f64,
+    /// Batch rows (default 100).
+    pub batch: usize,
+}
+
+impl Default for RawMlp {
+    fn default() -> Self {
+        let m = MlpConfig::default();
+        Self {
+            hidden: m.hidden,
+            learning_rate: m.learning_rate,
+            l2: m.l2,
+            batch: m.batch_size,
+        }
+    }
+}
+
+/// `[[learn.changes]]`: the human's preferences change at an episode.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PreferenceChange {
+    /// The first episode (0-based) with the new weights.
+    pub episode: usize,
+    /// The new weights (same shape as `human.weights`).
+    pub weights: Vec<f64>,
+    /// ε restarts its decay from this value.
+    pub epsilon: f64,
+}
+
+/// `[learn]` as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawLearn {
+    /// Independent trials (default 5).
+    pub trials: usize,
+    /// Episodes per trial (default 60).
+    pub episodes: usize,
+    /// σ of the human's score noise (default 1).
+    pub noise_sigma: f64,
+    /// The ε schedule.
+    pub epsilon: RawEpsilon,
+    /// The network.
+    pub mlp: RawMlp,
+    /// History-based f: the network sees the previous step's bit (needs
+    /// `human.repeat_penalty` > 0). Default false.
+    pub history: bool,
+    /// The `given` bit in the network's input (default false).
+    pub given_bit: bool,
+    /// Targets are divided by this for training (default 1).
+    pub target_scale: f64,
+    /// Minibatch steps per timestep (default 1, Algorithm 3's).
+    pub train_steps: usize,
+    /// Sum the input features over factors per value (the human's weights are the same
+    /// for every factor); default false (the paper's input, one feature per entry).
+    pub fold_factors: bool,
+    /// Bound on the dataset D, rows (default none: unbounded); once full, new rows
+    /// replace the oldest, so stale scores leave D after a preference change.
+    pub capacity: Option<usize>,
+    /// Preference changes, by episode.
+    pub changes: Vec<PreferenceChange>,
+}
+
+impl Default for RawLearn {
+    fn default() -> Self {
+        Self {
+            trials: 5,
+            episodes: 60,
+            noise_sigma: infogive_learn::train::DEFAULT_NOISE_SIGMA,
+            epsilon: RawEpsilon::default(),
+            mlp: RawMlp::default(),
+            history: false,
+            given_bit: false,
+            target_scale: 1.0,
+            train_steps: 1,
+            fold_factors: false,
+            capacity: None,
+            changes: Vec::new(),
+        }
+    }
+}
+
+/// `[learn]`, checked.
+#[derive(Debug, Clone)]
+pub struct LearnConfig {
+    /// Trials.
+    pub trials: usize,
+    /// Episodes per trial.
+    pub episodes: usize,
+    /// The agent's settings.
+    pub agent: AgentConfig,
+    /// ε decay length, episodes.
+    pub decay_episodes: f64,
+    /// Preference changes, sorted by episode.
+    pub changes: Vec<PreferenceChange>,
+}
+
+fn out_of_range(key: &str, found: impl std::fmt::Display, allowed: &str) -> anyhow::Error {
+    bad_input(format!(
+        "{key} = {found} is out of range, allowed: {allowed}"
+    ))
+}
+
+impl LearnConfig {
+    /// Parses and checks `[learn]` (absent: all defaults) against the experiment's row.
+    pub fn from_table(table: Option<toml::Table>, row: &Row) -> Result<Self> {
+        let raw: RawLearn = match table {
+            None => RawLearn::default(),
+            Some(t) => RawLearn::deserialize(toml::Value::Table(t))
+                .map_err(|e| bad_input(format!("[learn]: {e}")))?,
+        };
+        if !(1..=crate::config::MAX_TRIALS).contains(&raw.trials) {
+            return Err(out_of_range(
+                "learn.trials",
+                raw.trials,
+                &format!("1..={}", crate::config::MAX_TRIALS),
+            ));
+        }
+        if !(1..=MAX_EPISODES).contains(&raw.episodes) {
+            return Err(out_of_range(
+                "learn.episodes",
+                raw.episodes,
+                &format!("1..={MAX_EPISODES}"),
+            ));
+        }
+        if !(raw.noise_sigma.is_finite() && raw.noise_sigma >= 0.0) {
+            return Err(out_of_range(
+                "learn.noise_sigma",
+                raw.noise_sigma,
+                "a finite number >= 0",
+            ));
+        }
+        let e = &raw.epsilon;
+        if !(0.0..=1.0).contains(&e.start) {
+            return Err(out_of_range("learn.epsilon.start", e.start, "[0, 1]"));
+        }
+        if !(e.end > 0.0 && e.end <= 1.0) {
+            return Err(out_of_range("learn.epsilon.end", e.end, "(0, 1]"));
+        }
+        if !(e.decay_episodes.is_finite() && e.decay_episodes > 0.0) {
+            return Err(out_of_range(
+                "learn.epsilon.decay_episodes",
+                e.decay_episodes,
+                "a finite number > 0",
+            ));
+        }
+        let epsilon = EpsilonSchedule::new(e.start, e.end, e.decay_episodes).map_err(bad_input)?;
+        let m = &raw.mlp;
+        let mlp = MlpConfig {
+            hidden: m.hidden.clone(),
+            learning_rate: m.learning_rate,
+            l2: m.l2,
+            batch_size: m.batch,
+            ..MlpConfig::default()
+        };
+        mlp.check().map_err(|e| {
+            bad_input(format!("learn.{}", e).replace("mlp.batch_size", "mlp.batch"))
+        })?;
+        if !(raw.target_scale.is_finite() && raw.target_scale > 0.0) {
+            return Err(out_of_range(
+                "learn.target_scale",
+                raw.target_scale,
+                "a finite number > 0",
+            ));
+        }
+        if !(1..=1000).contains(&raw.train_steps) {
+            return Err(out_of_range(
+                "learn.train_steps",
+                raw.train_steps,
+                "1..=1000",
+            ));
+        }
+        if raw.capacity == Some(0) {
+            return Err(out_of_range(
+                "learn.capacity",
+                0,
+                ">= 1, or absent for unbounded",
+            ));
+        }
+        if raw.history && row.human.score.repeat_penalty <= 0.0 {
+            return Err(bad_input(
+                "learn.history = true needs human.repeat_penalty > 0 (the penalty for information on consecutive steps)",
+            ));
+        }
+        let mut changes = raw.changes.clone();
+        changes.sort_by_key(|c| c.episode);
+        for (i, c) in changes.iter().enumerate() {
+            if c.episode == 0 || c.episode >= raw.episodes {
+                return Err(out_of_range(
+                    &format!("learn.changes[{i}].episode"),
+                    c.episode,
+                    &format!("1..{} (within learn.episodes)", raw.episodes),
+                ));
+            }
+            if i > 0 && changes[i - 1].episode == c.episode {
+                return Err(bad_input(format!(
+                    "learn.changes: two changes at episode {}",
+                    c.episode
+                )));
+            }
+            if !(0.0..=1.0).contains(&c.epsilon) {
+                return Err(out_of_range(
+                    &format!("learn.changes[{i}].epsilon"),
+                    c.epsilon,
+                    "[0, 1]",
+                ));
+            }
+            if c.weights.len() != row.human.weights.len() {
+                return Err(bad_input(format!(
+                    "learn.changes[{i}].weights has {} entries, allowed: exactly {} (as human.weights)",
+                    c.weights.len(),
+                    row.human.weights.len()
+                )));
+            }
+            if let Some((j, w)) = c
+                .weights
+                .iter()
+                .enumerate()
+                .find(|(_, w)| !w.is_finite() || **w < 0.0)
+            {
+                return Err(out_of_range(
+                    &format!("learn.changes[{i}].weights[{j}]"),
+                    w,
+                    "a finite number >= 0",
+                ));
+            }
+        }
+        Ok(Self {
+            trials: raw.trials,
+            episodes: raw.episodes,
+            agent: AgentConfig {
+                mlp,
+                epsilon,
+                noise_sigma: raw.noise_sigma,
+                target_scale: raw.target_scale,
+                given_bit: raw.given_bit,
+                history: raw.history,
+                train_steps: raw.train_steps,
+                capacity: raw.capacity,
+                // Set per domain in `run_trial_in` (values per factor).
+                fold_values: raw.fold_factors.then_some(0),
+                ..AgentConfig::default()
+            },
+            decay_episodes: e.decay_episodes,
+            changes,
+        })
+    }
+
+    /// The true weights in force at `episode`.
+    pub fn weights_at<'a>(&'a self, base: &'a [f64], episode: usize) -> &'a [f64] {
+        self.changes
+            .iter()
+            .rev()
+            .find(|c| c.episode <= episode)
+            .map_or(base, |c| &c.weights)
+    }
+}
