@@ -34,10 +34,11 @@
 //! a seen object is more than `violation_distance_m` from its predicted position, when
 //! `Recover`'s success differs or it removed a different object, or when the kinds differ.
 
+use crate::zones::belief::{ObjectEstimate, ZonesBelief};
 use crate::zones::observation::{
     DetectObservation, Detection, RecoveredObject, ZonesAction, ZonesObservation,
 };
-use crate::zones::particles::{ObjectEstimate, ParticleFilter, ZonesBelief};
+use crate::zones::particles::ParticleFilter;
 use crate::zones::scene::{Scene, V3, norm, sub};
 
 /// Scratch buffers for planning, reused across calls.

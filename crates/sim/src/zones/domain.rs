@@ -1,14 +1,13 @@
 //! [`ZonesDomain`]: the world and the agent's model behind core's [`Domain`] trait.
 
 use crate::zones::acting::{self, Planner};
+use crate::zones::belief::{ConeKind, EvidenceRecord, ObjectEstimate, ZonesBelief};
 use crate::zones::config::{ZonesConfig, ZonesError};
 use crate::zones::observation::{
     DETECT_REWARD, DetectObservation, MOVE_REWARD, RECOVER_FAILURE_REWARD, RECOVER_SUCCESS_REWARD,
     ZonesAction, ZonesObservation,
 };
-use crate::zones::particles::{
-    ConeKind, EvidenceRecord, ObjectEstimate, ParticleFilter, ZonesBelief,
-};
+use crate::zones::particles::ParticleFilter;
 use crate::zones::poses::SensorPose;
 use crate::zones::scene::{Cone, Scene, Table, V3};
 use crate::zones::world::{Placement, ZonesWorld};

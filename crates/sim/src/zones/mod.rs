@@ -8,9 +8,9 @@
 //! (`Recover`, −20, or −100 when the cone holds none). The episode ends when all M objects
 //! are recovered.
 //!
-//! The agent's belief is one particle filter per object over its continuous position
-//! ([`particles`]); the human-facing factors are, per object, its distribution over the N
-//! zones (the particle mass on each table, B_A(In(o, z))), and the information space is
+//! The agent's belief is one particle cloud per object over its continuous position
+//! ([`belief`], updated by the filter in [`particles`]); the human-facing factors are, per
+//! object, its distribution over the N zones (the particle mass on each table, B_A(In(o, z))), and the information space is
 //! In(o, z) and NotIn(o, z) for every object and zone, plus null. The acting plan is
 //! computed under the maximum-likelihood determinization ([`acting`]).
 //!
@@ -21,7 +21,8 @@
 //! | [`poses`] | candidate sensor poses |
 //! | [`world`] | the rapier world: placement, settling, detection, recovery |
 //! | [`observation`] | actions, observations, rewards |
-//! | [`particles`] | the agent's particle filters |
+//! | [`belief`] | the agent's belief: a particle cloud per object |
+//! | [`particles`] | the particle filter that updates it |
 //! | `histogram` | particles by grid cell, for the filters' mode estimates |
 //! | [`acting`] | acting plan, predictions, violations |
 //! | [`domain`] | [`ZonesDomain`], the [`Domain`](infogive_core::domain::Domain) |
@@ -50,6 +51,7 @@
 //! ```
 
 pub mod acting;
+pub mod belief;
 pub mod config;
 pub mod domain;
 mod histogram;
@@ -59,12 +61,12 @@ pub mod poses;
 pub mod scene;
 pub mod world;
 
+pub use belief::{ObjectEstimate, ParticleView, ZonesBelief};
 pub use config::{ZonesConfig, ZonesError};
 pub use domain::{ObjectState, ParticleCloud, VisualState, ZonesDomain};
 pub use observation::{
     DepthImage, DetectObservation, Detection, RecoveredObject, ZonesAction, ZonesObservation,
 };
-pub use particles::{ObjectEstimate, ParticleView, ZonesBelief};
 pub use poses::SensorPose;
 pub use scene::{Cone, Scene, Table};
 pub use world::{Placement, SettleReport, ZonesWorld};

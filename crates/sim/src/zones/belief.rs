@@ -1,0 +1,242 @@
+//! The agent's belief B_A: the pose, one particle cloud per object over its continuous
+//! position, which objects are recovered, and the negative evidence so far; updated by the
+//! particle filter (`particles.rs`).
+//!
+//! # Representation
+//! Object identities are known to the agent: every detection names its object, so each
+//! object has its own filter. A particle is an object-centre hypothesis (x, y, z) on some
+//! table's *support region* (the top inset by the object's half size, where a resting
+//! centre can be), z being the resting centre height. All particles live in flat arrays
+//! (`xs`, `ys`, `zs`, `weights`, `zones`), object o owning the slice `o·n .. (o+1)·n`.
+//! Weights are normalized per object. At the start every object's particles are uniform over
+//! the table tops (a table uniformly, since all have the same area, then a point uniformly).
+//!
+
+use crate::zones::observation::DepthImage;
+use crate::zones::scene::{Scene, V3};
+use rand_chacha::ChaCha8Rng;
+use std::cell::{Cell, RefCell};
+use std::fmt;
+use std::sync::Arc;
+
+/// Which cone an evidence record is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ConeKind {
+    /// The visibility cone (a `Detect`).
+    View,
+    /// The reachability cone (a failed `Recover`).
+    Reach,
+}
+
+/// A cone that saw no sign of some objects: the negative evidence of one step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EvidenceRecord {
+    /// The pose the cone was at.
+    pub pose: usize,
+    /// Which cone.
+    pub cone: ConeKind,
+    /// The depth image (None: nothing occluded).
+    pub depth: Option<Arc<DepthImage>>,
+    /// The objects that were seen (no negative evidence for them), sorted.
+    pub seen: Vec<usize>,
+}
+
+/// The agent's belief: the pose, per-object particle filters, which objects are recovered,
+/// and the negative-evidence records used for re-seeding.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ZonesBelief {
+    pub(super) pose: usize,
+    pub(super) n: usize,
+    pub(super) n_zones: usize,
+    pub(super) xs: Vec<f64>,
+    pub(super) ys: Vec<f64>,
+    pub(super) zs: Vec<f64>,
+    pub(super) weights: Vec<f64>,
+    pub(super) zones: Vec<u16>,
+    pub(super) recovered: Vec<bool>,
+    pub(super) history: Vec<Arc<EvidenceRecord>>,
+    pub(super) cache: ObjectCache,
+}
+
+/// Per object, functions of its current particles computed on first use: the mode estimate
+/// (the acting planner and every prediction along τ ask for it, mostly of objects whose
+/// particles did not change) and the zone masses (every predicted step of τ projects the
+/// belief onto the human-facing factors). Every update that changes an object's particles
+/// clears its entries.
+#[derive(Clone, Default)]
+pub(super) struct ObjectCache {
+    pub(super) estimates: Vec<Cell<Option<ObjectEstimate>>>,
+    /// Per object, its `n_zones` masses, valid when `masses_valid[o]`.
+    pub(super) masses: RefCell<Vec<f64>>,
+    pub(super) masses_valid: Vec<Cell<bool>>,
+}
+
+impl ObjectCache {
+    fn new(n_objects: usize, n_zones: usize) -> Self {
+        Self {
+            estimates: vec![Cell::new(None); n_objects],
+            masses: RefCell::new(vec![0.0; n_objects * n_zones]),
+            masses_valid: vec![Cell::new(false); n_objects],
+        }
+    }
+
+    pub(super) fn clear(&self, o: usize) {
+        self.estimates[o].set(None);
+        self.masses_valid[o].set(false);
+    }
+}
+
+/// The cache holds a function of the particles, so it never makes two beliefs differ.
+impl PartialEq for ObjectCache {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl fmt::Debug for ObjectCache {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("ObjectCache")
+    }
+}
+
+/// Read-only view of one object's particles.
+#[derive(Debug, Clone, Copy)]
+pub struct ParticleView<'a> {
+    /// x, metres.
+    pub xs: &'a [f64],
+    /// y, metres.
+    pub ys: &'a [f64],
+    /// z (resting centre height), metres.
+    pub zs: &'a [f64],
+    /// Normalized weights.
+    pub weights: &'a [f64],
+    /// The zone (table) of each particle.
+    pub zones: &'a [u16],
+}
+
+impl ParticleView<'_> {
+    /// Effective sample size 1/Σw².
+    pub fn ess(&self) -> f64 {
+        1.0 / self.weights.iter().map(|w| w * w).sum::<f64>()
+    }
+}
+
+/// A point estimate of one object's position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObjectEstimate {
+    /// The mode: the weighted mean of the particles in the heaviest histogram cell
+    /// (`mode_cell_m`) and its 8 neighbours, metres.
+    pub mode_m: V3,
+    /// The mode's zone.
+    pub zone: usize,
+    /// Particle mass within `localize_radius_m` of the mode (horizontal distance).
+    pub mass_near: f64,
+    /// True when `mass_near ≥ localize_mass`.
+    pub localized: bool,
+}
+
+impl ZonesBelief {
+    /// The initial belief: at home (pose 0), `n` particles per object uniform over the tables.
+    pub fn uniform(scene: &Scene, n_objects: usize, n: usize, rng: &mut ChaCha8Rng) -> Self {
+        let total = n_objects * n;
+        let mut b = Self {
+            pose: 0,
+            n,
+            n_zones: scene.n_zones(),
+            xs: Vec::with_capacity(total),
+            ys: Vec::with_capacity(total),
+            zs: vec![scene.object_center_z_m; total],
+            weights: vec![1.0 / n as f64; total],
+            zones: Vec::with_capacity(total),
+            recovered: vec![false; n_objects],
+            history: Vec::new(),
+            cache: ObjectCache::new(n_objects, scene.n_zones()),
+        };
+        for _ in 0..total {
+            let (zone, x, y) = scene.sample_uniform(rng);
+            b.xs.push(x);
+            b.ys.push(y);
+            b.zones.push(zone as u16);
+        }
+        b
+    }
+
+    /// The current pose index.
+    pub fn pose(&self) -> usize {
+        self.pose
+    }
+
+    /// Number of objects.
+    pub fn n_objects(&self) -> usize {
+        self.recovered.len()
+    }
+
+    /// Particles per object.
+    pub fn particles_per_object(&self) -> usize {
+        self.n
+    }
+
+    /// Object `o`'s particles.
+    pub fn particles(&self, o: usize) -> ParticleView<'_> {
+        let r = o * self.n..(o + 1) * self.n;
+        ParticleView {
+            xs: &self.xs[r.clone()],
+            ys: &self.ys[r.clone()],
+            zs: &self.zs[r.clone()],
+            weights: &self.weights[r.clone()],
+            zones: &self.zones[r],
+        }
+    }
+
+    /// True when object `o` has been recovered.
+    pub fn is_recovered(&self, o: usize) -> bool {
+        self.recovered[o]
+    }
+
+    /// Objects not yet recovered, in order.
+    pub fn unrecovered(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..self.recovered.len()).filter(|&o| !self.recovered[o])
+    }
+
+    /// Per zone, the particle mass of object `o` on that table: B_A(In(o, z)).
+    pub fn zone_masses(&self, o: usize) -> Vec<f64> {
+        let mut m = Vec::with_capacity(self.n_zones);
+        self.extend_with_zone_masses(o, &mut m);
+        m
+    }
+
+    /// Appends [`ZonesBelief::zone_masses`] of object `o` to `out`, from the cache when its
+    /// particles have not changed since they were last summed.
+    pub fn extend_with_zone_masses(&self, o: usize, out: &mut Vec<f64>) {
+        let range = o * self.n_zones..(o + 1) * self.n_zones;
+        let mut cached = self.cache.masses.borrow_mut();
+        if !self.cache.masses_valid[o].get() {
+            let m = &mut cached[range.clone()];
+            m.fill(0.0);
+            let p = self.particles(o);
+            for (w, &z) in p.weights.iter().zip(p.zones) {
+                m[z as usize] += w;
+            }
+            let s: f64 = m.iter().sum();
+            for x in m.iter_mut() {
+                *x /= s;
+            }
+            self.cache.masses_valid[o].set(true);
+        }
+        out.extend_from_slice(&cached[range]);
+    }
+
+    /// The negative-evidence records so far.
+    pub fn history(&self) -> &[Arc<EvidenceRecord>] {
+        &self.history
+    }
+
+    /// True when no weight is NaN or infinite and every object's weights sum to 1 (±1e-9).
+    pub fn is_normalized(&self) -> bool {
+        (0..self.n_objects()).all(|o| {
+            let w = self.particles(o).weights;
+            w.iter().all(|x| x.is_finite() && *x >= 0.0)
+                && (w.iter().sum::<f64>() - 1.0).abs() < 1e-9
+        })
+    }
+}
