@@ -56,6 +56,7 @@ pub mod agent;
 mod cache;
 mod error;
 pub mod features;
+mod first_layer;
 pub mod learned_score;
 pub mod mlp;
 mod product;
