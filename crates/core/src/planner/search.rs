@@ -10,7 +10,7 @@ use super::pool::{WarmPool, Workers, share_groups};
 use super::ranking::Ranking;
 use super::walk::{AssumedMerges, Walk, WalkBuffers, WalkInput, walk_layer};
 use super::{InfoPlan, PlanMode, PlanProblem, PlanStats};
-use crate::belief::Layout;
+use crate::belief::{FactoredBelief, Layout};
 use crate::error::{CoreError, Result};
 use crate::score::EntropyScore;
 use std::sync::Mutex;
@@ -138,33 +138,16 @@ impl InfoPlanner {
         };
         self.layers_back.clear();
         self.assumed_before = 0;
-        self.current.clear();
-        self.current
-            .beliefs
-            .extend_from_slice(problem.start.as_flat());
-        self.current.g.push(0.0);
-        if let Some(es) = entropy_form {
-            push_factor_entropies(
-                es,
-                &layout,
-                problem.start.as_flat(),
-                &mut self.current.factor_entropy,
-            );
-            self.current
-                .entropy
-                .push(self.current.factor_entropy.iter().sum());
-        } else {
-            self.current.entropy.push(0.0);
-        }
-        self.current.given.push(history && problem.previous_given);
+        self.plant_root(problem, &layout);
 
         let mut factor_infos: Vec<Vec<u32>> = vec![Vec::new(); factors];
         for (j, info) in problem.infos.iter().enumerate() {
             factor_infos[info.factor].push(j as u32);
         }
-        let track_live = problem.forward.is_identity();
-        let mut live = vec![false; factors];
-        let mut live_list: Vec<usize> = Vec::new();
+        let mut live = problem
+            .forward
+            .is_identity()
+            .then(|| LiveFactors::new(factors));
 
         let (limit, exact) = match self.mode {
             PlanMode::Exact { max_nodes } => (max_nodes, true),
@@ -190,33 +173,10 @@ impl InfoPlanner {
         let mut sharded_before = None;
         let mut warm: Option<WarmPool> = None;
         for (t, agent) in problem.trajectory.iter().enumerate() {
-            if track_live {
-                let mut added = false;
-                for (k, is_live) in live.iter_mut().enumerate() {
-                    if !*is_live
-                        && agent
-                            .factor(k)
-                            .iter()
-                            .zip(problem.start.factor(k))
-                            .any(|(a, b)| (a - b).abs() > crate::human::IDENTITY_TOLERANCE)
-                    {
-                        *is_live = true;
-                        added = true;
-                    }
-                }
-                if added {
-                    live_list.clear();
-                    live_list.extend((0..factors).filter(|&k| live[k]));
-                }
+            if let Some(live) = &mut live {
+                live.advance(agent, problem.start);
             }
-            let silent_outside = if track_live {
-                (0..factors)
-                    .filter(|&k| !live[k])
-                    .filter_map(|k| factor_infos[k].first().copied())
-                    .min()
-            } else {
-                None
-            };
+            let silent_outside = live.as_ref().and_then(|l| l.silent_outside(&factor_infos));
             // Ranks: null first, then informations by marginal descending, index ascending.
             self.ranking.advance(
                 t,
@@ -257,10 +217,10 @@ impl InfoPlanner {
                 targets: targets
                     .as_deref()
                     .map(|all| &all[t * factors..(t + 1) * factors]),
-                live_factors: track_live.then_some(live_list.as_slice()),
+                live_factors: live.as_ref().map(LiveFactors::list),
                 factor_infos: &factor_infos,
                 silent_outside,
-                skip_below_threshold: self.settled_skip && targets.is_some() && track_live,
+                skip_below_threshold: self.settled_skip && targets.is_some() && live.is_some(),
                 skip_penalized: self.penalized_skip && entropy_form.is_some(),
                 agent: agent.as_flat(),
                 memo_epoch,
@@ -458,31 +418,55 @@ impl InfoPlanner {
             std::mem::swap(&mut self.current, &mut self.next);
         }
 
-        // Best final node: highest path score, the first in layer order on ties.
-        let mut best = 0usize;
-        for i in 1..self.current.len() {
-            if self.current.g[i] > self.current.g[best] {
-                best = i;
-            }
-        }
-        let score = if problem.trajectory.is_empty() {
-            0.0
-        } else {
-            self.current.g[best]
-        };
-        let mut infos = vec![None; problem.trajectory.len()];
-        let mut node = best as u32;
-        for t in (0..self.layers_back.len()).rev() {
-            let (parent, key) = self.layers_back[t][node as usize];
-            infos[t] = (key != NULL_KEY).then(|| key as usize - 1);
-            node = parent;
-        }
+        let (score, infos) = self.best_path(problem.trajectory.len());
         stats.runtime_s = started.elapsed().as_secs_f64();
         Ok(InfoPlan {
             infos,
             score,
             stats,
         })
+    }
+
+    /// Makes the root (B_H⁰, 0) the only node of the current layer.
+    fn plant_root(&mut self, problem: &PlanProblem<'_>, layout: &Layout) {
+        let root = &mut self.current;
+        root.clear();
+        root.beliefs.extend_from_slice(problem.start.as_flat());
+        root.g.push(0.0);
+        if let Some(es) = problem.score.entropy_form() {
+            push_factor_entropies(
+                es,
+                layout,
+                problem.start.as_flat(),
+                &mut root.factor_entropy,
+            );
+            root.entropy.push(root.factor_entropy.iter().sum());
+        } else {
+            root.entropy.push(0.0);
+        }
+        root.given
+            .push(problem.score.uses_history() && problem.previous_given);
+    }
+
+    /// The plan's score and informations: the last layer's best node (highest path score,
+    /// the first in layer order on ties), followed back to the root.
+    fn best_path(&self, steps: usize) -> (f64, Vec<Option<usize>>) {
+        let last = &self.current;
+        let mut best = 0usize;
+        for i in 1..last.len() {
+            if last.g[i] > last.g[best] {
+                best = i;
+            }
+        }
+        let score = if steps == 0 { 0.0 } else { last.g[best] };
+        let mut infos = vec![None; steps];
+        let mut node = best as u32;
+        for t in (0..self.layers_back.len()).rev() {
+            let (parent, key) = self.layers_back[t][node as usize];
+            infos[t] = (key != NULL_KEY).then(|| key as usize - 1);
+            node = parent;
+        }
+        (score, infos)
     }
 
     /// Walks the candidates in the documented order, merges children with identical beliefs
@@ -630,6 +614,60 @@ const GROUPS: usize = 64;
 
 /// Below this many candidates in a layer, expansion stays on the calling thread.
 const PARALLEL_MIN_CANDIDATES: usize = 4096;
+
+/// With an identity T_H, the factors on which τ has so far left the human's start belief.
+/// On every other factor the human's belief is still the start's, and so is each
+/// information's marginal under τ: Jeffrey's rule is the identity there, and all those
+/// informations are silent.
+struct LiveFactors {
+    live: Vec<bool>,
+    list: Vec<usize>,
+}
+
+impl LiveFactors {
+    fn new(factors: usize) -> Self {
+        Self {
+            live: vec![false; factors],
+            list: Vec::new(),
+        }
+    }
+
+    /// Marks live every factor on which `agent` differs from `start`.
+    fn advance(&mut self, agent: &FactoredBelief, start: &FactoredBelief) {
+        let mut added = false;
+        for (k, is_live) in self.live.iter_mut().enumerate() {
+            if !*is_live
+                && agent
+                    .factor(k)
+                    .iter()
+                    .zip(start.factor(k))
+                    .any(|(a, b)| (a - b).abs() > crate::human::IDENTITY_TOLERANCE)
+            {
+                *is_live = true;
+                added = true;
+            }
+        }
+        if added {
+            self.list.clear();
+            self.list
+                .extend((0..self.live.len()).filter(|&k| self.live[k]));
+        }
+    }
+
+    /// The live factors, ascending.
+    fn list(&self) -> &[usize] {
+        &self.list
+    }
+
+    /// The lowest-indexed information on a factor that is not live: the one that stands
+    /// for all the silent ones.
+    fn silent_outside(&self, factor_infos: &[Vec<u32>]) -> Option<u32> {
+        (0..self.live.len())
+            .filter(|&k| !self.live[k])
+            .filter_map(|k| factor_infos[k].first().copied())
+            .min()
+    }
+}
 
 /// Moves the factor memo's versions to a new layer: every factor gets a new version when
 /// `all` is set (the first layer, or the memo's entries change form), otherwise those whose
