@@ -91,6 +91,8 @@ impl Entry for u128 {
 pub(crate) struct GroupList<E> {
     pub list: Vec<E>,
     sorted: usize,
+    /// How many entries the walk has taken from the front of the list this layer.
+    reached: usize,
     /// Scratch of [`move_best_to_front`].
     best: BinaryHeap<u128>,
 }
@@ -100,6 +102,7 @@ impl<E> Default for GroupList<E> {
         Self {
             list: Vec::new(),
             sorted: 0,
+            reached: 0,
             best: BinaryHeap::new(),
         }
     }
@@ -109,7 +112,13 @@ impl<E: Entry> GroupList<E> {
     /// Orders the best `head` entries (all of them when `head` is `None` or the list is short).
     pub(crate) fn prepare(&mut self, head: Option<usize>) {
         self.sorted = 0;
+        self.reached = 0;
         self.extend(head);
+    }
+
+    /// How many entries the walk has taken from this list since [`GroupList::prepare`].
+    pub(crate) fn reached(&self) -> usize {
+        self.reached
     }
 
     /// Orders the next `more` entries after the ordered prefix.
@@ -244,6 +253,7 @@ impl Merger {
 /// when the walk reaches the end of its ordered prefix.
 fn advance<E: Entry>(group: &mut GroupList<E>, at: usize) -> (f64, Option<u128>) {
     let total = group.list[at].total();
+    group.reached = group.reached.max(at + 1);
     if at + 1 == group.list.len() {
         return (total, None);
     }
@@ -293,6 +303,56 @@ mod tests {
             assert_eq!(front, sorted[..h], "n {n} h {h}");
             list.sort_unstable();
             assert_eq!(list, sorted, "n {n} h {h}: entries lost");
+        }
+    }
+
+    #[test]
+    fn heads_change_the_work_not_the_order_and_reached_counts_what_was_taken() {
+        let build = |heads: [Option<usize>; 4]| {
+            let mut groups: Vec<GroupOrder> = (0..4).map(|_| GroupOrder::default()).collect();
+            let mut all = Vec::new();
+            for (g, group) in groups.iter_mut().enumerate() {
+                for i in 0..(60 + 30 * g) {
+                    let score = ((i * 7919 + g * 104_729) % 997) as f64;
+                    let key = order_key(score, (g * 1000 + i) as u32, 0);
+                    group.by_priority.list.push((key, score));
+                    group.by_total.list.push(key);
+                    all.push(key);
+                }
+                group.by_priority.prepare(heads[g]);
+                group.by_total.prepare(heads[g]);
+            }
+            all.sort_unstable();
+            (groups, all)
+        };
+        for heads in [
+            [Some(16); 4],
+            [Some(1), Some(3), Some(40), None],
+            [Some(200), Some(2), Some(16), Some(5)],
+        ] {
+            let (mut groups, all) = build(heads);
+            let mut merger = Merger::default();
+            merger.start(&groups, Phase::Priority);
+            let mut walked = Vec::new();
+            let mut taken = [0usize; 4];
+            for _ in 0..50 {
+                let p = merger.pop(&mut groups).expect("more than 50 entries");
+                taken[p.node as usize / 1000] += 1;
+                walked.push(order_key(p.total, p.node, p.rank));
+            }
+            assert_eq!(walked, all[..50], "heads {heads:?}");
+            for (g, group) in groups.iter().enumerate() {
+                assert_eq!(
+                    group.by_priority.reached(),
+                    taken[g],
+                    "group {g}, heads {heads:?}"
+                );
+                assert_eq!(group.by_total.reached(), 0);
+            }
+            while let Some(p) = merger.pop(&mut groups) {
+                walked.push(order_key(p.total, p.node, p.rank));
+            }
+            assert_eq!(walked, all, "heads {heads:?}");
         }
     }
 

@@ -61,6 +61,9 @@ pub struct InfoPlanner {
     helper_scratch: Mutex<Vec<Scratch>>,
     settled_skip: bool,
     penalized_skip: bool,
+    /// Per group of the last layer, how many candidates the walk took from its lists (by
+    /// priority, by path score): what the next layer's group of the same index orders first.
+    head_hints: (Vec<usize>, Vec<usize>),
 }
 
 impl InfoPlanner {
@@ -82,6 +85,7 @@ impl InfoPlanner {
             helper_scratch: Mutex::new(Vec::new()),
             settled_skip: true,
             penalized_skip: false,
+            head_hints: (Vec::new(), Vec::new()),
         }
     }
 
@@ -138,6 +142,8 @@ impl InfoPlanner {
         };
         self.layers_back.clear();
         self.assumed_before = 0;
+        self.head_hints.0.clear();
+        self.head_hints.1.clear();
         self.plant_root(problem, &layout);
 
         let mut factor_infos: Vec<Vec<u32>> = vec![Vec::new(); factors];
@@ -238,6 +244,17 @@ impl InfoPlanner {
             let n_groups = n_nodes.div_ceil(group_nodes);
             // What each group orders up front; the walk orders more of a group when it needs.
             let head = (!exact).then(|| (2 * limit).div_ceil(n_groups).max(16));
+            // A group orders up front at least as much as the walk took from the group of the
+            // same index in the last layer (and a little more): the best nodes come first in a
+            // layer, so the first groups give the walk most of its candidates, and ordering
+            // more of a group when the walk reaches the end of its prefix is serial work.
+            let hinted = |hints: &[usize], g: usize| {
+                head.map(|h| {
+                    let seen = hints.get(g).copied().unwrap_or(0);
+                    h.max(seen + seen / 4 + 2)
+                })
+            };
+            let head_hints = &self.head_hints;
 
             self.counts.resize(n_nodes, (0, 0, 0));
             // Never shrunk: a layer with fewer groups (the first ones of every plan) would
@@ -338,8 +355,8 @@ impl InfoPlanner {
                 if sharded {
                     work.order.hashed.prepare();
                 } else {
-                    work.order.by_priority.prepare(head);
-                    work.order.by_total.prepare(head);
+                    work.order.by_priority.prepare(hinted(&head_hints.0, g));
+                    work.order.by_total.prepare(hinted(&head_hints.1, g));
                 }
             };
             let works = GroupWork::split(
@@ -414,6 +431,17 @@ impl InfoPlanner {
                     warm,
                 )?
             };
+            if !exact {
+                let groups = &self.groups[..n_groups];
+                self.head_hints.0.clear();
+                self.head_hints
+                    .0
+                    .extend(groups.iter().map(|g| g.by_priority.reached()));
+                self.head_hints.1.clear();
+                self.head_hints
+                    .1
+                    .extend(groups.iter().map(|g| g.by_total.reached()));
+            }
             self.layers_back.push(back);
             std::mem::swap(&mut self.current, &mut self.next);
         }
