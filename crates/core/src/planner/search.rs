@@ -242,12 +242,12 @@ impl InfoPlanner {
                 n_nodes.div_ceil(GROUPS).max(1)
             };
             let n_groups = n_nodes.div_ceil(group_nodes);
-            // What each group orders up front; the walk orders more of a group when it needs.
+            // What each group orders up front: a share of twice the beam, or, when the walk
+            // took more from the group of the same index in the last layer, that and a
+            // quarter more. The best nodes come first in a layer, so the first groups give the
+            // walk most of its candidates, and ordering more of a group when the walk reaches
+            // the end of its prefix is serial work.
             let head = (!exact).then(|| (2 * limit).div_ceil(n_groups).max(16));
-            // A group orders up front at least as much as the walk took from the group of the
-            // same index in the last layer (and a little more): the best nodes come first in a
-            // layer, so the first groups give the walk most of its candidates, and ordering
-            // more of a group when the walk reaches the end of its prefix is serial work.
             let hinted = |hints: &[usize], g: usize| {
                 head.map(|h| {
                     let seen = hints.get(g).copied().unwrap_or(0);
@@ -432,15 +432,13 @@ impl InfoPlanner {
                 )?
             };
             if !exact {
-                let groups = &self.groups[..n_groups];
-                self.head_hints.0.clear();
-                self.head_hints
-                    .0
-                    .extend(groups.iter().map(|g| g.by_priority.reached()));
-                self.head_hints.1.clear();
-                self.head_hints
-                    .1
-                    .extend(groups.iter().map(|g| g.by_total.reached()));
+                let (by_priority, by_total) = &mut self.head_hints;
+                by_priority.clear();
+                by_total.clear();
+                for group in &self.groups[..n_groups] {
+                    by_priority.push(group.by_priority.reached());
+                    by_total.push(group.by_total.reached());
+                }
             }
             self.layers_back.push(back);
             std::mem::swap(&mut self.current, &mut self.next);
