@@ -486,7 +486,7 @@ fn wide_exact_layers_merge_by_shard_as_the_serial_walk_does() {
         (5, 0.05, 2.0),
         (8, 0.05, 0.0),
     ] {
-        let i = wide_instance(seed, eps, repeat_penalty, 4);
+        let i = wide_instance(seed, eps, repeat_penalty, 5);
         let serial = same_on_every_thread_count(&i, EXACT, &format!("exact, seed {seed}"));
         // Later layers have thousands of nodes, so their candidates (27 a node) reach the
         // pool; and many children merge.
@@ -514,7 +514,7 @@ fn wide_beams_plan_the_same_on_every_thread_count() {
         (5, 0.05, 2.0),
         (8, 0.05, 0.0),
     ] {
-        let i = wide_instance(seed, eps, repeat_penalty, 8);
+        let i = wide_instance(seed, eps, repeat_penalty, 10);
         for beam_width in [200, 600] {
             let mode = PlanMode::Pruned { beam_width };
             let what = format!("beam {beam_width}, seed {seed}");
@@ -547,6 +547,74 @@ fn a_reused_planner_plans_as_a_fresh_one() {
                     assert_eq!(again.stats.merged, fresh.stats.merged, "{what}");
                 }
             });
+        }
+    }
+}
+
+/// A fluent and its complement give the same Jeffrey update, so a space of `Is` and `IsNot`
+/// fluents must plan as the space of `Is` fluents alone: the same score, the same partition
+/// of the factor told at every step, and nodes within 5% (children equal in exact arithmetic
+/// can still differ in their last bits when reached through different fluents, so a few
+/// merge in one space and not in the other). Before twins were expanded once, each given
+/// information doubled the DAG's nodes after it: seed 4, exact, had 22083 nodes against
+/// the `Is` space's 4489.
+#[test]
+fn a_fluent_and_its_complement_plan_as_one_information() {
+    for (seed, eps, repeat_penalty) in [(4u64, 0.0, 0.0), (3, 0.0, 2.0), (5, 0.05, 2.0)] {
+        let both = wide_instance(seed, eps, repeat_penalty, 4);
+        let layout = both.start.layout().clone();
+        let is_only = InfoSpace::new(
+            both.infos
+                .iter()
+                .filter(|i| i.values.len() == 1)
+                .cloned()
+                .collect(),
+            &layout,
+        )
+        .unwrap();
+        let alone = Instance {
+            start: both.start.clone(),
+            trajectory: both.trajectory.clone(),
+            infos: is_only,
+            score: both.score.clone(),
+            forward: both.forward,
+        };
+        for mode in [EXACT, PlanMode::Pruned { beam_width: 64 }] {
+            let a = InfoPlanner::new(mode)
+                .plan(&problem(&both, &both.score))
+                .unwrap();
+            let b = InfoPlanner::new(mode)
+                .plan(&problem(&alone, &alone.score))
+                .unwrap();
+            let what = format!("seed {seed}, {mode:?}");
+            let (na, nb) = (a.stats.nodes as f64, b.stats.nodes as f64);
+            assert!(
+                (na - nb).abs() <= 0.05 * nb,
+                "{what}: {na} nodes against {nb}"
+            );
+            assert!(
+                (a.score - b.score).abs() < 1e-9 * b.score.abs().max(1.0),
+                "{what}"
+            );
+            // The partition told: the factor and the one value named, whichever fluent names it.
+            let told = |infos: &InfoSpace, plan: &InfoPlan| -> Vec<Option<(usize, usize)>> {
+                plan.infos
+                    .iter()
+                    .map(|j| {
+                        j.map(|j| {
+                            let i = infos.get(j);
+                            let size = layout.size(i.factor);
+                            let named = if i.values.len() == 1 {
+                                i.values[0]
+                            } else {
+                                (0..size).find(|v| !i.values.contains(v)).unwrap()
+                            };
+                            (i.factor, named)
+                        })
+                    })
+                    .collect()
+            };
+            assert_eq!(told(&both.infos, &a), told(&alone.infos, &b), "{what}");
         }
     }
 }

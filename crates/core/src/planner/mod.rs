@@ -32,6 +32,7 @@ mod order;
 mod pool;
 mod ranking;
 mod search;
+mod twins;
 mod walk;
 
 pub use brute::brute_force;

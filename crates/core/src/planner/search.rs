@@ -8,6 +8,7 @@ use super::layer::{GroupWork, Layer, NodeBuilder, child_hash_of, factor_entropy}
 use super::order::{GroupOrder, order_key};
 use super::pool::{WarmPool, Workers, share_groups};
 use super::ranking::Ranking;
+use super::twins::Twins;
 use super::walk::{AssumedMerges, Walk, WalkBuffers, WalkInput, walk_layer};
 use super::{InfoPlan, PlanMode, PlanProblem, PlanStats};
 use crate::belief::{FactoredBelief, Layout};
@@ -50,6 +51,8 @@ pub struct InfoPlanner {
     /// τ_{B_A} marginals and ranks of this layer, and the marginals of the one before
     /// (whose edges built this one).
     ranking: Ranking,
+    /// The informations' twin classes, and per layer the ones expanded.
+    twins: Twins,
     scratch: Option<Scratch>,
     /// Exact mode on several threads: the shards of a layer's merge.
     shards: Vec<Shard>,
@@ -78,6 +81,7 @@ impl InfoPlanner {
             groups: Vec::new(),
             walker: WalkBuffers::default(),
             ranking: Ranking::default(),
+            twins: Twins::default(),
             scratch: None,
             shards: Vec::new(),
             assumed: AssumedMerges::default(),
@@ -150,6 +154,8 @@ impl InfoPlanner {
         for (j, info) in problem.infos.iter().enumerate() {
             factor_infos[info.factor].push(j as u32);
         }
+        self.twins
+            .find(&factor_infos, |j| problem.infos.mask(j as usize));
         let mut live = problem
             .forward
             .is_identity()
@@ -214,6 +220,7 @@ impl InfoPlanner {
                 }),
             );
             sharded_before = Some(sharded);
+            let layer_infos = self.twins.active(&factor_infos, &self.ranking.ranks);
             let ctx = LayerContext {
                 layout: &layout,
                 forward: problem.forward,
@@ -224,7 +231,7 @@ impl InfoPlanner {
                     .as_deref()
                     .map(|all| &all[t * factors..(t + 1) * factors]),
                 live_factors: live.as_ref().map(LiveFactors::list),
-                factor_infos: &factor_infos,
+                factor_infos: layer_infos,
                 silent_outside,
                 skip_below_threshold: self.settled_skip && targets.is_some() && live.is_some(),
                 skip_penalized: self.penalized_skip && entropy_form.is_some(),

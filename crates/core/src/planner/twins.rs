@@ -1,0 +1,134 @@
+//! Twin informations: fluents on one factor that hold on the same set of values or on
+//! complementary sets (`At(T, L)` and `NotAt(T, L)`, `In(o, z)` and `NotIn(o, z)`).
+//!
+//! Jeffrey's rule sees only the partition of the factor's values and the mass each side gets,
+//! so twins with marginals q and 1 − q give the same child and, through it, the same score.
+//! In floating point the two children differ in their last bits (1 − Σ_{v ∉ S} B_A(v) is not
+//! Σ_{v ∈ S} B_A(v) bit for bit), so the bit-exact merge kept both: every given information
+//! doubled the nodes that follow it, and a beam of 16 held a handful of distinct beliefs.
+//! The planner expands one twin per class and layer: the one first in the documented tie
+//! order (higher marginal, then lower index), the one the merge keeps when the children are
+//! equal.
+
+/// Each information's twin class, and per layer the informations expanded.
+#[derive(Debug, Default)]
+pub(crate) struct Twins {
+    /// Per information, its class: the index of the lowest-indexed information in it.
+    class_of: Vec<u32>,
+    /// Whether some class has more than one member.
+    any: bool,
+    /// Per factor, the informations expanded in this layer, in index order.
+    active: Vec<Vec<u32>>,
+    /// Per class (by its lowest index), the best rank seen so far in the current factor.
+    best_rank: Vec<u32>,
+}
+
+impl Twins {
+    /// Finds the classes of `factor_infos` (per factor, its informations in index order),
+    /// whose masks `mask(j)` give where each holds.
+    pub(crate) fn find<'m>(&mut self, factor_infos: &[Vec<u32>], mask: impl Fn(u32) -> &'m [bool]) {
+        let n = factor_infos.iter().map(Vec::len).sum();
+        self.class_of.clear();
+        self.class_of.resize(n, u32::MAX);
+        self.any = false;
+        for infos in factor_infos {
+            for (a, &j) in infos.iter().enumerate() {
+                if self.class_of[j as usize] != u32::MAX {
+                    continue;
+                }
+                self.class_of[j as usize] = j;
+                let mj = mask(j);
+                for &i in &infos[a + 1..] {
+                    let mi = mask(i);
+                    let same = mi == mj;
+                    let complement = mi.len() == mj.len() && mi.iter().zip(mj).all(|(x, y)| x != y);
+                    if self.class_of[i as usize] == u32::MAX && (same || complement) {
+                        self.class_of[i as usize] = j;
+                        self.any = true;
+                    }
+                }
+            }
+        }
+        self.best_rank.clear();
+        self.best_rank.resize(n, u32::MAX);
+    }
+
+    /// Per factor, the informations to expand in a layer whose ranks are `ranks` (0 for
+    /// null, `ranks[j + 1]` for information j; lower comes first): of each class, its
+    /// best-ranked member. Without twins, `factor_infos` itself.
+    pub(crate) fn active<'a>(
+        &'a mut self,
+        factor_infos: &'a [Vec<u32>],
+        ranks: &[u32],
+    ) -> &'a [Vec<u32>] {
+        if !self.any {
+            return factor_infos;
+        }
+        self.active.resize_with(factor_infos.len(), Vec::new);
+        for (infos, active) in factor_infos.iter().zip(&mut self.active) {
+            for &j in infos {
+                let class = self.class_of[j as usize] as usize;
+                self.best_rank[class] = self.best_rank[class].min(ranks[j as usize + 1]);
+            }
+            active.clear();
+            active.extend(infos.iter().copied().filter(|&j| {
+                self.best_rank[self.class_of[j as usize] as usize] == ranks[j as usize + 1]
+            }));
+            for &j in infos {
+                self.best_rank[self.class_of[j as usize] as usize] = u32::MAX;
+            }
+        }
+        &self.active
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Ranks from a list of informations, best first.
+    fn ranks(order: &[u32], n: usize) -> Vec<u32> {
+        let mut r = vec![0; n + 1];
+        for (k, &j) in order.iter().enumerate() {
+            r[j as usize + 1] = k as u32 + 1;
+        }
+        r
+    }
+
+    #[test]
+    fn complements_and_duplicates_share_a_class_and_the_best_ranked_is_expanded() {
+        // Factor 0 (3 values): {0}, {1, 2} (its complement), {1}, {1} (a duplicate), {0, 2}
+        // (the complement of {1}). Factor 1 (2 values): {0}, {1}.
+        let masks: Vec<Vec<bool>> = vec![
+            vec![true, false, false],
+            vec![false, true, true],
+            vec![false, true, false],
+            vec![false, true, false],
+            vec![true, false, true],
+            vec![true, false],
+            vec![false, true],
+        ];
+        let factor_infos = vec![vec![0, 1, 2, 3, 4], vec![5, 6]];
+        let mut twins = Twins::default();
+        twins.find(&factor_infos, |j| &masks[j as usize]);
+        assert_eq!(twins.class_of, vec![0, 0, 2, 2, 2, 5, 5]);
+        let r = ranks(&[4, 1, 6, 3, 2, 5, 0], 7);
+        assert_eq!(twins.active(&factor_infos, &r), &[vec![1, 4], vec![6]]);
+        let r = ranks(&[0, 2, 5, 1, 3, 4, 6], 7);
+        assert_eq!(twins.active(&factor_infos, &r), &[vec![0, 2], vec![5]]);
+    }
+
+    #[test]
+    fn without_twins_every_information_is_expanded() {
+        let masks: Vec<Vec<bool>> = vec![
+            vec![true, false, false],
+            vec![false, true, false],
+            vec![true, true, false],
+        ];
+        let factor_infos = vec![vec![0, 1, 2]];
+        let mut twins = Twins::default();
+        twins.find(&factor_infos, |j| &masks[j as usize]);
+        let r = ranks(&[2, 1, 0], 3);
+        assert_eq!(twins.active(&factor_infos, &r), &[vec![0, 1, 2]]);
+    }
+}
