@@ -47,7 +47,7 @@ fn main() {
         let plan = pool.install(|| planner.plan(&problem)).unwrap();
         times.push(plan.stats.runtime_s);
         if std::env::var("STATS").is_ok() {
-            eprintln!("{:?}", plan.stats);
+            eprintln!("{:?} score {}", plan.stats, plan.score);
         }
         digest = plan.score.to_bits();
         for i in &plan.infos {
