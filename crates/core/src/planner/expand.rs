@@ -110,8 +110,11 @@ pub(crate) struct Scratch {
     /// ([`belief_hash`]), when the expansion computed them ([`LayerContext::child_hashes`]).
     child_hashes: Vec<u64>,
     child_hashes_known: bool,
-    /// The hash of `forwarded`, when the expansion computed it.
+    /// The hash of the forwarded belief, when the expansion computed it.
     forwarded_hash: Option<u64>,
+    /// Whether `forwarded` holds T_H of the node expanded last; otherwise (identity T_H,
+    /// entropy form) the node's belief is its forwarded belief.
+    forwarded_copied: bool,
 }
 
 impl Scratch {
@@ -120,15 +123,19 @@ impl Scratch {
         self.forwarded.len()
     }
 
-    /// T_H of the node expanded last.
-    pub(crate) fn forwarded(&self) -> &[f64] {
-        &self.forwarded
+    /// T_H of the node expanded last, whose belief was `belief`.
+    pub(crate) fn forwarded<'a>(&'a self, belief: &'a [f64]) -> &'a [f64] {
+        if self.forwarded_copied {
+            &self.forwarded
+        } else {
+            belief
+        }
     }
 
     /// [`belief_hash`] of [`Scratch::forwarded`], computed again unless the expansion did.
-    pub(crate) fn forwarded_hash(&self, layout: &Layout) -> u64 {
+    pub(crate) fn forwarded_hash(&self, layout: &Layout, belief: &[f64]) -> u64 {
         self.forwarded_hash
-            .unwrap_or_else(|| belief_hash(layout, &self.forwarded))
+            .unwrap_or_else(|| belief_hash(layout, self.forwarded(belief)))
     }
 
     /// The child hashes of the candidates of the node expanded last, in order, when the
@@ -176,6 +183,7 @@ impl Scratch {
             child_hashes: Vec::new(),
             child_hashes_known: false,
             forwarded_hash: None,
+            forwarded_copied: false,
         }
     }
 }
@@ -202,11 +210,17 @@ fn x_ln_x(x: f64) -> f64 {
 
 /// Fills the per-entry terms and per-factor sums of factor `k` of the forwarded belief and
 /// returns its weighted entropy.
-fn prepare_factor(es: &EntropyScore, w: &[f64], layout: &Layout, s: &mut Scratch, k: usize) -> f64 {
+fn prepare_factor(
+    es: &EntropyScore,
+    w: &[f64],
+    layout: &Layout,
+    (s, fw): (&mut Scratch, &[f64]),
+    k: usize,
+) -> f64 {
     let r = layout.range(k);
     let (mut wsum, mut wlog, mut mass) = (0.0, 0.0, 0.0);
     for i in r {
-        let p = s.forwarded[i];
+        let p = fw[i];
         let a = w[i] * p;
         let e = w[i] * x_ln_x(p);
         s.weighted[i] = a;
@@ -236,7 +250,6 @@ pub(crate) fn expand_node(
     previous_given: bool,
     out: &mut [Candidate],
 ) -> (usize, u64, u64) {
-    forward_into(ctx.layout, ctx.forward, belief, &mut scratch.forwarded);
     scratch.forwarded_hash = None;
     scratch.child_hashes_known = false;
     let terms = NodeTerms {
@@ -246,12 +259,24 @@ pub(crate) fn expand_node(
         g,
         previous_given,
     };
-    // Compiled twice, so that layers without child hashes pay nothing per edge for them.
-    match ctx.score.entropy_form() {
-        Some(es) if ctx.child_hashes => expand_entropy::<true>(ctx, es, scratch, &terms, out),
-        Some(es) => expand_entropy::<false>(ctx, es, scratch, &terms, out),
-        None => expand_generic(ctx, scratch, node, belief, g, previous_given, out),
+    // With an identity T_H the entropy form reads the node's belief in place: a copy per node
+    // is memory traffic that two cores share.
+    let entropy_form = ctx.score.entropy_form();
+    let copied = !ctx.forward.is_identity() || entropy_form.is_none();
+    let mut forwarded = std::mem::take(&mut scratch.forwarded);
+    if copied {
+        forward_into(ctx.layout, ctx.forward, belief, &mut forwarded);
     }
+    scratch.forwarded_copied = copied;
+    let fw: &[f64] = if copied { &forwarded } else { belief };
+    // Compiled twice, so that layers without child hashes pay nothing per edge for them.
+    let counts = match entropy_form {
+        Some(es) if ctx.child_hashes => expand_entropy::<true>(ctx, es, scratch, fw, &terms, out),
+        Some(es) => expand_entropy::<false>(ctx, es, scratch, fw, &terms, out),
+        None => expand_generic(ctx, scratch, fw, node, belief, g, previous_given, out),
+    };
+    scratch.forwarded = forwarded;
+    counts
 }
 
 /// The node being expanded: its index, weighted entropy (in all and per factor), path
@@ -277,6 +302,7 @@ fn expand_entropy<const HASHES: bool>(
     ctx: &LayerContext<'_>,
     es: &EntropyScore,
     s: &mut Scratch,
+    fw: &[f64],
     terms: &NodeTerms<'_>,
     out: &mut [Candidate],
 ) -> (usize, u64, u64) {
@@ -302,7 +328,7 @@ fn expand_entropy<const HASHES: bool>(
         let ent = if identity {
             factor_entropy_before[k]
         } else {
-            prepare_factor(es, w, layout, s, k)
+            prepare_factor(es, w, layout, (s, fw), k)
         };
         s.factor_entropy[k] = ent;
         forwarded_entropy += ent;
@@ -321,7 +347,7 @@ fn expand_entropy<const HASHES: bool>(
     // The factors' hashes key the memo and sum to the belief hash the walk needs.
     let mut forwarded_hash = 0u64;
     for k in 0..layout.num_factors() {
-        let h = factor_hash(k, &s.forwarded[layout.range(k)]);
+        let h = factor_hash(k, &fw[layout.range(k)]);
         s.factor_hashes[k] = h;
         forwarded_hash = forwarded_hash.wrapping_add(h);
     }
@@ -357,9 +383,7 @@ fn expand_entropy<const HASHES: bool>(
     for k in ctx.factors() {
         if ctx.skip_below_threshold
             && s.factor_entropy[k] < threshold
-            && layout
-                .range(k)
-                .all(|i| ctx.agent[i] <= 0.0 || s.forwarded[i] > 0.0)
+            && layout.range(k).all(|i| ctx.agent[i] <= 0.0 || fw[i] > 0.0)
         {
             skipped += ctx.factor_infos[k].len() as u64;
             continue;
@@ -367,7 +391,7 @@ fn expand_entropy<const HASHES: bool>(
         let range = layout.range(k);
         let infos = &ctx.factor_infos[k];
         let version = ctx.factor_versions[k];
-        let at = match memo.find(k, version, &s.forwarded[range.clone()], s.factor_hashes[k]) {
+        let at = match memo.find(k, version, &fw[range.clone()], s.factor_hashes[k]) {
             Ok(at) => at,
             Err(vacancy) => {
                 let mut pending = std::mem::take(&mut s.pending_outcomes);
@@ -375,12 +399,12 @@ fn expand_entropy<const HASHES: bool>(
                 pending.clear();
                 hashes.clear();
                 for &j in infos {
-                    pending.push(info_outcome(ctx, es, s, k, j as usize));
+                    pending.push(info_outcome(ctx, es, (s, fw), k, j as usize));
                     if HASHES {
-                        hashes.push(updated_factor_hash(ctx, s, k, j as usize));
+                        hashes.push(updated_factor_hash(ctx, (s, fw), k, j as usize));
                     }
                 }
-                let at = memo.insert(vacancy, k, version, &s.forwarded[range], &pending, &hashes);
+                let at = memo.insert(vacancy, k, version, &fw[range], &pending, &hashes);
                 s.pending_outcomes = pending;
                 s.pending_hashes = hashes;
                 at
@@ -436,7 +460,7 @@ fn expand_entropy<const HASHES: bool>(
         let child_hash = if HASHES {
             forwarded_hash
                 .wrapping_sub(s.factor_hashes[k])
-                .wrapping_add(updated_factor_hash(ctx, s, k, j as usize))
+                .wrapping_add(updated_factor_hash(ctx, (s, fw), k, j as usize))
         } else {
             0
         };
@@ -456,10 +480,14 @@ fn expand_entropy<const HASHES: bool>(
 /// The hash of factor `k` of the forwarded belief in `s` after Jeffrey's rule for information
 /// `j`: the values a child built from the node holds there, so the same hash
 /// [`super::layer::child_hash_of`] finds.
-fn updated_factor_hash(ctx: &LayerContext<'_>, s: &mut Scratch, k: usize, j: usize) -> u64 {
+fn updated_factor_hash(
+    ctx: &LayerContext<'_>,
+    (s, fw): (&mut Scratch, &[f64]),
+    k: usize,
+    j: usize,
+) -> u64 {
     s.edge_factor.clear();
-    s.edge_factor
-        .extend_from_slice(&s.forwarded[ctx.layout.range(k)]);
+    s.edge_factor.extend_from_slice(&fw[ctx.layout.range(k)]);
     super::layer::updated_factor_hash(k, &mut s.edge_factor, ctx.infos.mask(j), ctx.marginals[j])
 }
 
@@ -469,7 +497,7 @@ fn updated_factor_hash(ctx: &LayerContext<'_>, s: &mut Scratch, k: usize, j: usi
 fn info_outcome(
     ctx: &LayerContext<'_>,
     es: &EntropyScore,
-    s: &mut Scratch,
+    (s, fw): (&mut Scratch, &[f64]),
     k: usize,
     j: usize,
 ) -> InfoOutcome {
@@ -478,14 +506,14 @@ fn info_outcome(
     let base = layout.range(k).start;
     let mut m = 0.0;
     for &v in &info.values {
-        m += s.forwarded[base + v];
+        m += fw[base + v];
     }
     let q = ctx.marginals[j];
     if (q - m).abs() <= IDENTITY_TOLERANCE {
         return InfoOutcome::Silent;
     }
     if s.factor_stamp[k] != s.stamp {
-        prepare_factor(es, es.weights().as_flat(), layout, s, k);
+        prepare_factor(es, es.weights().as_flat(), layout, (s, fw), k);
     }
     let mut wh = 0.0;
     let mut eh = 0.0;
@@ -505,7 +533,7 @@ fn info_outcome(
         // A side without mass: the spread rule, computed directly.
         let r = layout.range(k);
         s.edge_factor.clear();
-        s.edge_factor.extend_from_slice(&s.forwarded[r.clone()]);
+        s.edge_factor.extend_from_slice(&fw[r.clone()]);
         jeffrey_update(&mut s.edge_factor, ctx.infos.mask(j), q);
         let wk = es.weights().factor(k);
         es.weights().factor_weight(k)
@@ -526,6 +554,7 @@ fn info_outcome(
 fn expand_generic(
     ctx: &LayerContext<'_>,
     s: &mut Scratch,
+    fw: &[f64],
     node: u32,
     belief: &[f64],
     g: f64,
@@ -537,7 +566,7 @@ fn expand_generic(
     s.row_given.clear();
     s.row_keys.clear();
     // Null, then every changing information, then one silent representative.
-    s.rows.extend_from_slice(&s.forwarded);
+    s.rows.extend_from_slice(fw);
     s.row_given.push(false);
     s.row_keys.push(NULL_KEY);
     let mut silent: Option<u32> = ctx.silent_outside;
@@ -545,14 +574,14 @@ fn expand_generic(
         .factors()
         .flat_map(|k| ctx.factor_infos[k].iter().map(|&j| j as usize))
     {
-        let m = forwarded_mass(ctx, &s.forwarded, j);
+        let m = forwarded_mass(ctx, fw, j);
         let q = ctx.marginals[j];
         if (q - m).abs() <= IDENTITY_TOLERANCE {
             silent = Some(silent.map_or(j as u32, |x| x.min(j as u32)));
             continue;
         }
         let start = s.rows.len();
-        s.rows.extend_from_slice(&s.forwarded);
+        s.rows.extend_from_slice(fw);
         let r = ctx.layout.range(ctx.infos.get(j).factor);
         jeffrey_update(
             &mut s.rows[start + r.start..start + r.end],
@@ -563,7 +592,7 @@ fn expand_generic(
         s.row_keys.push(j as u32 + 1);
     }
     if let Some(j) = silent {
-        s.rows.extend_from_slice(&s.forwarded);
+        s.rows.extend_from_slice(fw);
         s.row_given.push(true);
         s.row_keys.push(j + 1);
     }

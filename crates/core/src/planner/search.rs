@@ -312,7 +312,7 @@ impl InfoPlanner {
                         row.given,
                         &mut out,
                     );
-                    let forwarded_hash = scratch.forwarded_hash(&layout);
+                    let forwarded_hash = scratch.forwarded_hash(&layout, row.belief);
                     *row.forwarded_hash = forwarded_hash;
                     if sharded {
                         let candidates = &out[..count.0];
@@ -331,7 +331,7 @@ impl InfoPlanner {
                                 &layout,
                                 problem.infos,
                                 marginals,
-                                scratch.forwarded(),
+                                scratch.forwarded(row.belief),
                                 forwarded_hash,
                                 c.key,
                                 &mut buf,
