@@ -273,7 +273,7 @@ pub(crate) fn expand_node(
     let counts = match entropy_form {
         Some(es) if ctx.child_hashes => expand_entropy::<true>(ctx, es, scratch, fw, &terms, out),
         Some(es) => expand_entropy::<false>(ctx, es, scratch, fw, &terms, out),
-        None => expand_generic(ctx, scratch, fw, node, belief, g, previous_given, out),
+        None => expand_generic(ctx, (scratch, fw), node, belief, g, previous_given, out),
     };
     scratch.forwarded = forwarded;
     counts
@@ -553,8 +553,7 @@ fn info_outcome(
 
 fn expand_generic(
     ctx: &LayerContext<'_>,
-    s: &mut Scratch,
-    fw: &[f64],
+    (s, fw): (&mut Scratch, &[f64]),
     node: u32,
     belief: &[f64],
     g: f64,
