@@ -70,9 +70,10 @@ fn planner(c: &mut Criterion) {
             PlanMode::default(),
         );
     }
-    // Wide layers: a wide beam on the N = 6 and N = 10 sweeps (every layer ≥ 10k edges once
-    // the beam is full: about 25k and 200k), and exact search on the first cells of the N = 4
-    // sweep.
+    // Wide layers: a wide beam on the N = 6 and N = 10 sweeps (the layers grow as the sweep
+    // goes on: 4k edges at step 20, 19k at step 120 and 26k at step 170 for N = 6; 46k at
+    // step 300 and 74k at step 480 for N = 10), and exact search on the first cells of the
+    // N = 4 sweep.
     for n in [6, 10] {
         let inst = grid_sweep(n, 5, 7);
         let score = inst.score(GainFn::Identity);
