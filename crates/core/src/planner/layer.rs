@@ -249,26 +249,55 @@ impl NodeBuilder<'_> {
     /// factor alone; `buf` is scratch.
     pub fn child_hash(&self, parent: u32, key: u32, buf: &mut Vec<f64>) -> u64 {
         let p = parent as usize;
-        let forwarded = self.parents.forwarded_hash[p];
+        let width = self.layout.len();
+        let hasher = ChildHasher {
+            layout: self.layout,
+            forward: self.forward,
+            infos: self.infos,
+            marginals: self.parent_marginals,
+        };
+        hasher.hash(
+            (
+                &self.parents.beliefs[p * width..(p + 1) * width],
+                self.parents.forwarded_hash[p],
+            ),
+            key,
+            buf,
+        )
+    }
+}
+
+/// What a child's hash needs besides its parent: [`NodeBuilder::child_hash`] from the
+/// parent's row, wherever the row is.
+#[derive(Clone, Copy)]
+pub(crate) struct ChildHasher<'a> {
+    pub layout: &'a Layout,
+    pub forward: &'a dyn ForwardModel,
+    pub infos: &'a InfoSpace,
+    /// The marginals of the layer the parent is in.
+    pub marginals: &'a [f64],
+}
+
+impl ChildHasher<'_> {
+    /// The hash of the child through information `key` of the node whose belief and
+    /// forwarded hash are `parent`; `buf` is scratch.
+    pub(crate) fn hash(
+        &self,
+        (belief, forwarded): (&[f64], u64),
+        key: u32,
+        buf: &mut Vec<f64>,
+    ) -> u64 {
         if key == NULL_KEY {
             return forwarded;
         }
         let j = key as usize - 1;
         let k = self.infos.get(j).factor;
-        let r = self.layout.range(k);
-        let width = self.layout.len();
         buf.clear();
-        buf.extend_from_slice(&self.parents.beliefs[p * width + r.start..p * width + r.end]);
+        buf.extend_from_slice(&belief[self.layout.range(k)]);
         if !self.forward.is_identity() {
             self.forward.forward_factor(k, buf);
         }
-        swap_factor_hash(
-            forwarded,
-            k,
-            buf,
-            self.infos.mask(j),
-            self.parent_marginals[j],
-        )
+        swap_factor_hash(forwarded, k, buf, self.infos.mask(j), self.marginals[j])
     }
 }
 
@@ -491,6 +520,11 @@ impl<'a> GroupWork<'a> {
     /// The number of nodes in the group.
     pub fn len(&self) -> usize {
         self.counts.len()
+    }
+
+    /// The group's order lists beside its nodes' beliefs and forwarded hashes.
+    pub fn order_and_rows(&mut self) -> (&mut GroupOrder, &[f64], &[u64]) {
+        (&mut *self.order, &*self.beliefs, &*self.forwarded_hash)
     }
 }
 

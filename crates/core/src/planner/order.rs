@@ -90,6 +90,10 @@ impl Entry for u128 {
 /// than any entry after it; the rest is ordered lazily, when a walk reaches it.
 pub(crate) struct GroupList<E> {
     pub list: Vec<E>,
+    /// The child hashes of the entries ordered by [`GroupList::prepare`], in order, when
+    /// the group's thread computed them ([`GroupList::hash_head`]); the walk then reads them
+    /// here instead of the parents' rows, which another core wrote.
+    hashes: Vec<u64>,
     sorted: usize,
     /// How many entries the walk has taken from the front of the list this layer.
     reached: usize,
@@ -101,6 +105,7 @@ impl<E> Default for GroupList<E> {
     fn default() -> Self {
         Self {
             list: Vec::new(),
+            hashes: Vec::new(),
             sorted: 0,
             reached: 0,
             best: BinaryHeap::new(),
@@ -113,7 +118,17 @@ impl<E: Entry> GroupList<E> {
     pub(crate) fn prepare(&mut self, head: Option<usize>) {
         self.sorted = 0;
         self.reached = 0;
+        self.hashes.clear();
         self.extend(head);
+    }
+
+    /// Records the child hash of every entry ordered so far, `hash(node, rank)` each.
+    pub(crate) fn hash_head(&mut self, mut hash: impl FnMut(u32, u32) -> u64) {
+        self.hashes.clear();
+        self.hashes.extend(self.list[..self.sorted].iter().map(|e| {
+            let (_, node, rank) = key_parts(e.key());
+            hash(node, rank)
+        }));
     }
 
     /// How many entries the walk has taken from this list since [`GroupList::prepare`].
@@ -198,6 +213,8 @@ pub(crate) struct Picked {
     pub node: u32,
     pub rank: u32,
     pub total: f64,
+    /// The child's hash, when the group's thread computed it.
+    pub hash: Option<u64>,
 }
 
 /// A k-way merge over the groups' lists, in the global order.
@@ -234,7 +251,7 @@ impl Merger {
         let group = &mut groups[g as usize];
         let at = self.positions[g as usize];
         self.positions[g as usize] = at + 1;
-        let (total, next) = match phase {
+        let (total, next, hash) = match phase {
             Phase::Priority => advance(&mut group.by_priority, at),
             Phase::Total => advance(&mut group.by_total, at),
         };
@@ -245,23 +262,29 @@ impl Merger {
             None => drop(PeekMut::pop(top)),
         }
         let (_, node, rank) = key_parts(key);
-        Some(Picked { node, rank, total })
+        Some(Picked {
+            node,
+            rank,
+            total,
+            hash,
+        })
     }
 }
 
-/// The path score of entry `at` and the key of the one after it, ordering more of the list
-/// when the walk reaches the end of its ordered prefix.
-fn advance<E: Entry>(group: &mut GroupList<E>, at: usize) -> (f64, Option<u128>) {
+/// The path score of entry `at`, the key of the one after it and the child hash of `at` if
+/// known, ordering more of the list when the walk reaches the end of its ordered prefix.
+fn advance<E: Entry>(group: &mut GroupList<E>, at: usize) -> (f64, Option<u128>, Option<u64>) {
     let total = group.list[at].total();
+    let hash = group.hashes.get(at).copied();
     group.reached = group.reached.max(at + 1);
     if at + 1 == group.list.len() {
-        return (total, None);
+        return (total, None, hash);
     }
     if at + 1 == group.sorted {
         // Order as many again as this group has yielded so far.
         group.extend(Some(group.sorted.max(16)));
     }
-    (total, Some(group.list[at + 1].key()))
+    (total, Some(group.list[at + 1].key()), hash)
 }
 
 #[cfg(test)]

@@ -4,7 +4,7 @@ use super::dedup::{DedupContext, HashedEntry, Numbering, SHARDS, Shard, split_nu
 use super::estimate::targets;
 use super::expand::{Candidate, LayerContext, NULL_KEY, Scratch, expand_node};
 use super::factor_memo::next_memo_id;
-use super::layer::{GroupWork, Layer, NodeBuilder, child_hash_of, factor_entropy};
+use super::layer::{ChildHasher, GroupWork, Layer, NodeBuilder, child_hash_of, factor_entropy};
 use super::order::{GroupOrder, order_key};
 use super::pool::{WarmPool, Workers, share_groups};
 use super::ranking::Ranking;
@@ -282,6 +282,13 @@ impl InfoPlanner {
             };
             let ranks = &self.ranking.ranks;
             let marginals = &self.ranking.marginals;
+            let rank_order = &self.ranking.rank_order;
+            let hasher = ChildHasher {
+                layout: &layout,
+                forward: problem.forward,
+                infos: problem.infos,
+                marginals,
+            };
             // Each group builds its nodes' beliefs from their parents, expands them, then
             // orders its candidates by both keys: the serial walk that follows touches few.
             let run_group = |scratch: &mut Scratch, g: usize, mut work: GroupWork<'_>| {
@@ -364,6 +371,27 @@ impl InfoPlanner {
                 } else {
                     work.order.by_priority.prepare(hinted(&head_hints.0, g));
                     work.order.by_total.prepare(hinted(&head_hints.1, g));
+                    if parallel {
+                        // The walk's thread would read these parents' rows from this core's
+                        // cache; the children at the head of the lists are hashed here.
+                        let first = g * group_nodes;
+                        let (order, beliefs, forwarded) = work.order_and_rows();
+                        let mut buf = std::mem::take(&mut scratch.compare);
+                        {
+                            let mut hash = |node: u32, rank: u32| {
+                                let local = node as usize - first;
+                                let key = match rank {
+                                    0 => NULL_KEY,
+                                    r => rank_order[r as usize - 1] + 1,
+                                };
+                                let row = &beliefs[local * width..(local + 1) * width];
+                                hasher.hash((row, forwarded[local]), key, &mut buf)
+                            };
+                            order.by_priority.hash_head(&mut hash);
+                            order.by_total.hash_head(&mut hash);
+                        }
+                        scratch.compare = buf;
+                    }
                 }
             };
             let works = GroupWork::split(

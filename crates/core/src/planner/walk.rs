@@ -154,7 +154,10 @@ pub(super) fn walk_layer(
             break;
         }
         taken += 1;
-        let hash = builder.child_hash(c.node, c.key, factor_buf);
+        let hash = picked
+            .hash
+            .unwrap_or_else(|| builder.child_hash(c.node, c.key, factor_buf));
+        debug_assert_eq!(hash, builder.child_hash(c.node, c.key, factor_buf));
         let duplicate = match seen.get(&(hash, c.given)) {
             Some(&n)
                 if assumed.is_some_and(|a| a.put(handed, (c.node, c.key), back[n as usize])) =>
