@@ -124,7 +124,7 @@ impl Scratch {
     }
 
     /// T_H of the node expanded last, whose belief was `belief`.
-    pub(crate) fn forwarded<'a>(&'a self, belief: &'a [f64]) -> &'a [f64] {
+    fn forwarded<'a>(&'a self, belief: &'a [f64]) -> &'a [f64] {
         if self.forwarded_copied {
             &self.forwarded
         } else {
@@ -479,7 +479,7 @@ fn expand_entropy<const HASHES: bool>(
 
 /// The hash of factor `k` of the forwarded belief in `s` after Jeffrey's rule for information
 /// `j`: the values a child built from the node holds there, so the same hash
-/// [`super::layer::child_hash_of`] finds.
+/// [`super::layer::ChildHasher::hash`] finds.
 fn updated_factor_hash(
     ctx: &LayerContext<'_>,
     (s, fw): (&mut Scratch, &[f64]),

@@ -301,29 +301,6 @@ impl ChildHasher<'_> {
     }
 }
 
-/// The hash of the child through information `key` of a node whose belief after T_H is
-/// `forwarded`, with hash `forwarded_hash` (the same as [`NodeBuilder::child_hash`], for a
-/// node still at hand); `buf` is scratch.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn child_hash_of(
-    layout: &Layout,
-    infos: &InfoSpace,
-    marginals: &[f64],
-    forwarded: &[f64],
-    forwarded_hash: u64,
-    key: u32,
-    buf: &mut Vec<f64>,
-) -> u64 {
-    if key == NULL_KEY {
-        return forwarded_hash;
-    }
-    let j = key as usize - 1;
-    let k = infos.get(j).factor;
-    buf.clear();
-    buf.extend_from_slice(&forwarded[layout.range(k)]);
-    swap_factor_hash(forwarded_hash, k, buf, infos.mask(j), marginals[j])
-}
-
 /// `a == b` on every value (so 0.0 equals −0.0), compared eight at a time without an early
 /// exit inside a block, which the compiler turns into vector compares.
 fn same_values(a: &[f64], b: &[f64]) -> bool {

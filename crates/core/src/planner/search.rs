@@ -4,7 +4,7 @@ use super::dedup::{DedupContext, HashedEntry, Numbering, SHARDS, Shard, split_nu
 use super::estimate::targets;
 use super::expand::{Candidate, LayerContext, NULL_KEY, Scratch, expand_node};
 use super::factor_memo::next_memo_id;
-use super::layer::{ChildHasher, GroupWork, Layer, NodeBuilder, child_hash_of, factor_entropy};
+use super::layer::{ChildHasher, GroupWork, Layer, NodeBuilder, factor_entropy};
 use super::order::{GroupOrder, order_key};
 use super::pool::{WarmPool, Workers, share_groups};
 use super::ranking::Ranking;
@@ -334,15 +334,7 @@ impl InfoPlanner {
                         }
                         let mut buf = std::mem::take(&mut scratch.compare);
                         for c in candidates {
-                            let hash = child_hash_of(
-                                &layout,
-                                problem.infos,
-                                marginals,
-                                scratch.forwarded(row.belief),
-                                forwarded_hash,
-                                c.key,
-                                &mut buf,
-                            );
+                            let hash = hasher.hash((&*row.belief, forwarded_hash), c.key, &mut buf);
                             hashed.push(entry(c, hash));
                         }
                         scratch.compare = buf;
