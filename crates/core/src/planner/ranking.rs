@@ -19,6 +19,8 @@ pub(crate) struct Ranking {
     pub rank_order: Vec<u32>,
     /// Rank by key: 0 for null (key 0), `ranks[j + 1]` for information j.
     pub ranks: Vec<u32>,
+    /// Whether the last [`Ranking::advance`] changed any marginal (always, on a fresh start).
+    pub changed_any: bool,
     changed: Vec<u32>,
     is_changed: Vec<bool>,
     merged: Vec<u32>,
@@ -47,6 +49,7 @@ impl Ranking {
             let m = &self.marginals;
             self.rank_order.sort_unstable_by(|&a, &b| by_rank(m, a, b));
             self.fill_ranks();
+            self.changed_any = true;
             return;
         };
         self.marginals.clear();
@@ -71,7 +74,8 @@ impl Ranking {
                 }
             }
         }
-        if self.changed.is_empty() {
+        self.changed_any = !self.changed.is_empty();
+        if !self.changed_any {
             return;
         }
         let m = &self.marginals;

@@ -220,7 +220,11 @@ impl InfoPlanner {
                 }),
             );
             sharded_before = Some(sharded);
-            let layer_infos = self.twins.active(&factor_infos, &self.ranking.ranks);
+            let layer_infos = self.twins.active(
+                &factor_infos,
+                &self.ranking.ranks,
+                !self.ranking.changed_any,
+            );
             let ctx = LayerContext {
                 layout: &layout,
                 forward: problem.forward,

@@ -51,18 +51,24 @@ impl Twins {
         }
         self.best_rank.clear();
         self.best_rank.resize(n, u32::MAX);
+        self.active.clear();
     }
 
     /// Per factor, the informations to expand in a layer whose ranks are `ranks` (0 for
     /// null, `ranks[j + 1]` for information j; lower comes first): of each class, its
-    /// best-ranked member. Without twins, `factor_infos` itself.
+    /// best-ranked member. Without twins, `factor_infos` itself. With `same_ranks` (no
+    /// marginal changed since the last call in this plan) the last answer stands.
     pub(crate) fn active<'a>(
         &'a mut self,
         factor_infos: &'a [Vec<u32>],
         ranks: &[u32],
+        same_ranks: bool,
     ) -> &'a [Vec<u32>] {
         if !self.any {
             return factor_infos;
+        }
+        if same_ranks && self.active.len() == factor_infos.len() {
+            return &self.active;
         }
         self.active.resize_with(factor_infos.len(), Vec::new);
         for (infos, active) in factor_infos.iter().zip(&mut self.active) {
@@ -113,9 +119,27 @@ mod tests {
         twins.find(&factor_infos, |j| &masks[j as usize]);
         assert_eq!(twins.class_of, vec![0, 0, 2, 2, 2, 5, 5]);
         let r = ranks(&[4, 1, 6, 3, 2, 5, 0], 7);
-        assert_eq!(twins.active(&factor_infos, &r), &[vec![1, 4], vec![6]]);
+        assert_eq!(
+            twins.active(&factor_infos, &r, false),
+            &[vec![1, 4], vec![6]]
+        );
         let r = ranks(&[0, 2, 5, 1, 3, 4, 6], 7);
-        assert_eq!(twins.active(&factor_infos, &r), &[vec![0, 2], vec![5]]);
+        assert_eq!(
+            twins.active(&factor_infos, &r, false),
+            &[vec![0, 2], vec![5]]
+        );
+        // Told the ranks are the same, it answers as last time without looking.
+        let other = ranks(&[4, 1, 6, 3, 2, 5, 0], 7);
+        assert_eq!(
+            twins.active(&factor_infos, &other, true),
+            &[vec![0, 2], vec![5]]
+        );
+        // A new plan starts afresh even when told the ranks are the same.
+        twins.find(&factor_infos, |j| &masks[j as usize]);
+        assert_eq!(
+            twins.active(&factor_infos, &other, true),
+            &[vec![1, 4], vec![6]]
+        );
     }
 
     #[test]
@@ -129,6 +153,6 @@ mod tests {
         let mut twins = Twins::default();
         twins.find(&factor_infos, |j| &masks[j as usize]);
         let r = ranks(&[2, 1, 0], 3);
-        assert_eq!(twins.active(&factor_infos, &r), &[vec![0, 1, 2]]);
+        assert_eq!(twins.active(&factor_infos, &r, false), &[vec![0, 1, 2]]);
     }
 }
