@@ -122,13 +122,15 @@ impl<E: Entry> GroupList<E> {
         self.extend(head);
     }
 
-    /// Records the child hash of every entry ordered so far, `hash(node, rank)` each.
-    pub(crate) fn hash_head(&mut self, mut hash: impl FnMut(u32, u32) -> u64) {
+    /// Records the child hash of the first `count` entries ordered so far (all of them if
+    /// fewer), `hash(node, rank)` each.
+    pub(crate) fn hash_head(&mut self, count: usize, mut hash: impl FnMut(u32, u32) -> u64) {
         self.hashes.clear();
-        self.hashes.extend(self.list[..self.sorted].iter().map(|e| {
-            let (_, node, rank) = key_parts(e.key());
-            hash(node, rank)
-        }));
+        self.hashes
+            .extend(self.list[..self.sorted.min(count)].iter().map(|e| {
+                let (_, node, rank) = key_parts(e.key());
+                hash(node, rank)
+            }));
     }
 
     /// How many entries the walk has taken from this list since [`GroupList::prepare`].

@@ -383,8 +383,14 @@ impl InfoPlanner {
                                 let row = &beliefs[local * width..(local + 1) * width];
                                 hasher.hash((row, forwarded[local]), key, &mut buf)
                             };
-                            order.by_priority.hash_head(&mut hash);
-                            order.by_total.hash_head(&mut hash);
+                            let hashed = |hints: &[usize]| {
+                                let seen = hints.get(g).copied().unwrap_or(0);
+                                seen + seen / 4 + HASH_HEAD_SPARE
+                            };
+                            order
+                                .by_priority
+                                .hash_head(hashed(&head_hints.0), &mut hash);
+                            order.by_total.hash_head(hashed(&head_hints.1), &mut hash);
                         }
                         scratch.compare = buf;
                     }
@@ -671,6 +677,11 @@ const GROUPS: usize = 64;
 
 /// Below this many candidates in a layer, expansion stays on the calling thread.
 const PARALLEL_MIN_CANDIDATES: usize = 4096;
+
+/// Beyond what the walk took from a group's list in the last layer and a quarter more, how
+/// many of the list's head the group hashes for the walk. Hashing the whole ordered head
+/// (16 or more per list) cost more than the walk saved: it takes about a fifth of them.
+const HASH_HEAD_SPARE: usize = 2;
 
 /// With an identity T_H, the factors on which τ has so far left the human's start belief.
 /// On every other factor the human's belief is still the start's, and so is each
