@@ -85,6 +85,19 @@ fn planner(c: &mut Criterion) {
             PlanMode::Pruned { beam_width: 256 },
         );
     }
+    // The layers the two-core target is about (≥ 10k edges) alone: the N = 6 sweep's τ from
+    // step 100 on, planned from the uniform human belief. Its first layer scores 86 edges and
+    // its second 7.6k; the other 73 score 22k–29k each.
+    let inst = grid_sweep(6, 5, 7);
+    let score = inst.score(GainFn::Identity);
+    let mut problem = inst.problem(&forward, &score, usize::MAX);
+    problem.trajectory = &problem.trajectory[100..];
+    on_threads(
+        &mut g,
+        "beam256_N6_M5_from100",
+        &problem,
+        PlanMode::Pruned { beam_width: 256 },
+    );
     let inst = grid_sweep(4, 1, 7);
     let score = inst.score(GainFn::Square);
     let problem = inst.problem(&forward, &score, 9);

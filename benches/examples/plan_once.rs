@@ -3,7 +3,8 @@
 //! BEAM 0 means exact search over the first `exact_steps` steps; f is identity, square or log.
 //! With `ALTERNATE=1` it plans on a one-thread and a two-thread pool in turn, REPS times each,
 //! and prints both medians and the median of the paired ratios: on a noisy machine, pairs
-//! taken a few milliseconds apart see the same conditions.
+//! taken a few milliseconds apart see the same conditions. `FROM=k` plans τ from step k on
+//! (from the uniform human belief), as the `_from100` bench does.
 use infogive_benches::grid_sweep;
 use infogive_core::planner::{InfoPlanner, PlanMode, PlanProblem};
 use infogive_core::prelude::*;
@@ -26,7 +27,11 @@ fn main() {
     let inst = grid_sweep(n, m, 7);
     let score = inst.score(f);
     let forward = SymmetricNoise::new(0.0).unwrap();
-    let problem = inst.problem(&forward, &score, steps);
+    let mut problem = inst.problem(&forward, &score, steps);
+    if let Ok(from) = std::env::var("FROM") {
+        let from: usize = from.parse().expect("FROM is a step");
+        problem.trajectory = &problem.trajectory[from.min(problem.trajectory.len())..];
+    }
     let mode = if beam == 0 {
         PlanMode::Exact {
             max_nodes: 4_000_000,
