@@ -259,12 +259,7 @@ impl InfoPlanner {
             // walk most of its candidates, and ordering more of a group when the walk reaches
             // the end of its prefix is serial work.
             let head = (!exact).then(|| (2 * limit).div_ceil(n_groups).max(16));
-            let hinted = |hints: &[usize], g: usize| {
-                head.map(|h| {
-                    let seen = hints.get(g).copied().unwrap_or(0);
-                    h.max(seen + seen / 4 + 2)
-                })
-            };
+            let hinted = |hints: &[usize], g: usize| head.map(|h| h.max(expected_take(hints, g)));
             let head_hints = &self.head_hints;
 
             self.counts.resize(n_nodes, (0, 0, 0));
@@ -383,14 +378,14 @@ impl InfoPlanner {
                                 let row = &beliefs[local * width..(local + 1) * width];
                                 hasher.hash((row, forwarded[local]), key, &mut buf)
                             };
-                            let hashed = |hints: &[usize]| {
-                                let seen = hints.get(g).copied().unwrap_or(0);
-                                seen + seen / 4 + HASH_HEAD_SPARE
-                            };
+                            // Hashing the whole ordered head (16 or more per list) cost more
+                            // than the walk saved: it takes about a fifth of it.
                             order
                                 .by_priority
-                                .hash_head(hashed(&head_hints.0), &mut hash);
-                            order.by_total.hash_head(hashed(&head_hints.1), &mut hash);
+                                .hash_head(expected_take(&head_hints.0, g), &mut hash);
+                            order
+                                .by_total
+                                .hash_head(expected_take(&head_hints.1, g), &mut hash);
                         }
                         scratch.compare = buf;
                     }
@@ -680,10 +675,12 @@ const GROUPS: usize = 32;
 /// Below this many candidates in a layer, expansion stays on the calling thread.
 const PARALLEL_MIN_CANDIDATES: usize = 4096;
 
-/// Beyond what the walk took from a group's list in the last layer and a quarter more, how
-/// many of the list's head the group hashes for the walk. Hashing the whole ordered head
-/// (16 or more per list) cost more than the walk saved: it takes about a fifth of them.
-const HASH_HEAD_SPARE: usize = 2;
+/// What the walk is expected to take from group `g`'s list this layer: what it took from
+/// the group of the same index in the last layer (`hints`), a quarter more, and two.
+fn expected_take(hints: &[usize], g: usize) -> usize {
+    let seen = hints.get(g).copied().unwrap_or(0);
+    seen + seen / 4 + 2
+}
 
 /// With an identity T_H, the factors on which τ has so far left the human's start belief.
 /// On every other factor the human's belief is still the start's, and so is each
