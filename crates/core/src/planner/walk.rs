@@ -8,13 +8,12 @@
 //! result never depends on the assumption.
 
 use super::PlanStats;
-use super::dedup::{Folding, SeenMap};
+use super::dedup::SeenMap;
 use super::expand::NULL_KEY;
 use super::layer::{KeptFactors, Layer, NodeBuilder};
 use super::order::{GroupOrder, Merger, Phase};
 use crate::error::{CoreError, Result};
-use std::collections::HashSet;
-use std::hash::BuildHasherDefault;
+use std::collections::hash_map::Entry;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 
 /// How one layer's walk keeps nodes.
@@ -40,8 +39,8 @@ pub(super) struct WalkInput<'a> {
 /// The walk's own buffers, reused from layer to layer.
 #[derive(Default)]
 pub(super) struct WalkBuffers {
-    /// The candidates the walk took by priority, as (node, rank) packed.
-    visited: VisitedSet,
+    /// The candidates the walk took by priority.
+    visited: Visited,
     merger: Merger,
     /// Two beliefs built to confirm a merge, and one factor's scratch for child hashes.
     compare: Vec<f64>,
@@ -52,7 +51,48 @@ pub(super) struct WalkBuffers {
     kept_factors: KeptFactors,
 }
 
-type VisitedSet = HashSet<u64, BuildHasherDefault<Folding>>;
+/// A set of (node, rank) pairs of one layer, one bit each: the walk asks it about every
+/// candidate of its second phase, and a hash set cost about 40 instructions a question.
+#[derive(Default)]
+struct Visited {
+    words: Vec<u64>,
+    /// The words set since the last reset.
+    touched: Vec<u32>,
+    ranks: usize,
+}
+
+impl Visited {
+    /// Empties the set and sizes it for `nodes` nodes of `ranks` ranks each.
+    fn reset(&mut self, nodes: usize, ranks: usize) {
+        for &w in &self.touched {
+            self.words[w as usize] = 0;
+        }
+        self.touched.clear();
+        let words = (nodes * ranks).div_ceil(64);
+        if self.words.len() < words {
+            self.words.resize(words, 0);
+        }
+        self.ranks = ranks;
+    }
+
+    fn bit(&self, node: u32, rank: u32) -> (usize, u64) {
+        let i = node as usize * self.ranks + rank as usize;
+        (i / 64, 1 << (i % 64))
+    }
+
+    fn insert(&mut self, node: u32, rank: u32) {
+        let (w, bit) = self.bit(node, rank);
+        if self.words[w] == 0 {
+            self.touched.push(w as u32);
+        }
+        self.words[w] |= bit;
+    }
+
+    fn contains(&self, node: u32, rank: u32) -> bool {
+        let (w, bit) = self.bit(node, rank);
+        self.words[w] & bit != 0
+    }
+}
 
 /// The edge the walk takes: its parent, information key, history bit and path score.
 #[derive(Clone, Copy)]
@@ -105,7 +145,8 @@ pub(super) fn walk_layer(
     let mut kept_by_bit = [0usize; 2];
     let mut switched = by_estimate == limit;
     let two_phase = !switched;
-    visited.clear();
+    // Ranks run from 0 (null) to the number of informations.
+    visited.reset(builder.parents.len(), builder.infos.len() + 1);
     merger.start(groups, Phase::Priority);
     let mut taken = 0u64;
     let mut handed = 0usize;
@@ -120,7 +161,7 @@ pub(super) fn walk_layer(
         // meets again those it took by priority).
         let picked = loop {
             match merger.pop(groups) {
-                Some(p) if switched && two_phase && visited.contains(&pack((p.node, p.rank))) => {
+                Some(p) if switched && two_phase && visited.contains(p.node, p.rank) => {
                     continue;
                 }
                 Some(p) => break Some(p),
@@ -129,7 +170,7 @@ pub(super) fn walk_layer(
         };
         let Some(picked) = picked else { break };
         if !switched {
-            visited.insert(pack((picked.node, picked.rank)));
+            visited.insert(picked.node, picked.rank);
         }
         let key = match picked.rank {
             0 => NULL_KEY,
@@ -158,30 +199,33 @@ pub(super) fn walk_layer(
             .hash
             .unwrap_or_else(|| builder.child_hash(c.node, c.key, factor_buf));
         debug_assert_eq!(hash, builder.child_hash(c.node, c.key, factor_buf));
-        let duplicate = match seen.get(&(hash, c.given)) {
-            Some(&n)
-                if assumed.is_some_and(|a| a.put(handed, (c.node, c.key), back[n as usize])) =>
-            {
-                handed += 1;
-                true
+        // A child whose hash is new is kept under it; one that meets a kept node's hash but
+        // differs (a collision) is kept without it.
+        let duplicate = match seen.entry((hash, c.given)) {
+            Entry::Vacant(slot) => {
+                slot.insert(next.len() as u32);
+                false
             }
-            Some(&n) => {
-                let n = n as usize;
-                builder.merges(
-                    (c.node, c.key),
-                    (back[n], kept_factors.get(n, back[n], builder)),
-                    back.iter().copied().zip(next.given.iter().copied()),
-                    c.given,
-                    (&mut *child, &mut *other),
-                )
+            Entry::Occupied(kept) => {
+                let n = *kept.get() as usize;
+                if assumed.is_some_and(|a| a.put(handed, (c.node, c.key), back[n])) {
+                    handed += 1;
+                    true
+                } else {
+                    builder.merges(
+                        (c.node, c.key),
+                        (back[n], kept_factors.get(n, back[n], builder)),
+                        back.iter().copied().zip(next.given.iter().copied()),
+                        c.given,
+                        (&mut *child, &mut *other),
+                    )
+                }
             }
-            None => false,
         };
         if duplicate {
             stats.merged += 1;
             continue;
         }
-        seen.entry((hash, c.given)).or_insert(next.len() as u32);
         next.g.push(c.total);
         next.given.push(c.given);
         back.push((c.node, c.key));
@@ -311,6 +355,30 @@ mod tests {
     use crate::belief::{FactoredBelief, Layout};
     use crate::human::SymmetricNoise;
     use crate::info::InfoSpace;
+
+    #[test]
+    fn the_visited_set_holds_what_was_inserted_until_reset() {
+        let mut visited = Visited::default();
+        visited.reset(300, 37);
+        let pairs = [(0, 0), (0, 36), (1, 0), (150, 17), (299, 36)];
+        for &(node, rank) in &pairs {
+            visited.insert(node, rank);
+        }
+        for node in 0..300 {
+            for rank in 0..37 {
+                assert_eq!(
+                    visited.contains(node, rank),
+                    pairs.contains(&(node, rank)),
+                    "({node}, {rank})"
+                );
+            }
+        }
+        // A smaller layer after it starts empty, though its bits overlap the old ones.
+        visited.reset(10, 5);
+        assert!((0..10).all(|n| (0..5).all(|r| !visited.contains(n, r))));
+        visited.insert(9, 4);
+        assert!(visited.contains(9, 4) && !visited.contains(9, 3));
+    }
 
     /// A thread confirming while merges are still being handed over sees every one of them:
     /// it passes a run of equal children and flags the one pair that differs, wherever it
