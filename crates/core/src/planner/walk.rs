@@ -145,8 +145,11 @@ pub(super) fn walk_layer(
     let mut kept_by_bit = [0usize; 2];
     let mut switched = by_estimate == limit;
     let two_phase = !switched;
-    // Ranks run from 0 (null) to the number of informations.
-    visited.reset(builder.parents.len(), builder.infos.len() + 1);
+    if two_phase {
+        // Ranks run from 0 (null) to the number of informations. One phase (exact mode
+        // among them, whose layers may hold millions of nodes) asks nothing of the set.
+        visited.reset(builder.parents.len(), builder.infos.len() + 1);
+    }
     merger.start(groups, Phase::Priority);
     let mut taken = 0u64;
     let mut handed = 0usize;
