@@ -11,6 +11,7 @@
 use super::expand::NULL_KEY;
 use super::layer::{KeptFactors, NodeBuilder};
 use super::order::key_parts;
+use super::ranking::key_of_rank;
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
 use std::hash::{BuildHasherDefault, Hasher};
@@ -137,10 +138,7 @@ impl Shard {
         self.merged = 0;
         for e in &self.entries {
             let (_, node, rank) = key_parts(e.key);
-            let key = match rank {
-                0 => NULL_KEY,
-                r => ctx.rank_order[r as usize - 1] + 1,
-            };
+            let key = key_of_rank(ctx.rank_order, rank);
             let given = ctx.history && key != NULL_KEY;
             let origin = (node, key);
             let duplicate = match self.seen.get(&(e.hash, given)) {

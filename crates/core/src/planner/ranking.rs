@@ -6,9 +6,20 @@
 //! order by taking those out and merging them back in. The result is the same as a full
 //! recomputation (the order is total), which the tests check.
 
+use super::expand::NULL_KEY;
 use crate::belief::FactoredBelief;
 use crate::info::InfoSpace;
 use std::cmp::Ordering;
+
+/// The information key of `rank` (null for rank 0, j + 1 for information j), given the rank
+/// order (rank − 1 → information index).
+#[inline]
+pub(crate) fn key_of_rank(rank_order: &[u32], rank: u32) -> u32 {
+    match rank {
+        0 => NULL_KEY,
+        r => rank_order[r as usize - 1] + 1,
+    }
+}
 
 /// The marginals and ranks of the layer being expanded, and the marginals of the one before.
 #[derive(Default)]

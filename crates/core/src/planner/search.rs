@@ -7,7 +7,7 @@ use super::factor_memo::next_memo_id;
 use super::layer::{ChildHasher, GroupWork, Layer, NodeBuilder, factor_entropy};
 use super::order::{GroupOrder, order_key};
 use super::pool::{WarmPool, Workers, share_groups};
-use super::ranking::Ranking;
+use super::ranking::{Ranking, key_of_rank};
 use super::twins::Twins;
 use super::walk::{AssumedMerges, Walk, WalkBuffers, WalkInput, walk_layer};
 use super::{InfoPlan, PlanMode, PlanProblem, PlanStats};
@@ -371,11 +371,8 @@ impl InfoPlanner {
                         {
                             let mut hash = |node: u32, rank: u32| {
                                 let local = node as usize - first;
-                                let key = match rank {
-                                    0 => NULL_KEY,
-                                    r => rank_order[r as usize - 1] + 1,
-                                };
                                 let row = &beliefs[local * width..(local + 1) * width];
+                                let key = key_of_rank(rank_order, rank);
                                 hasher.hash((row, forwarded[local]), key, &mut buf)
                             };
                             // Hashing the whole ordered head (16 or more per list) cost more

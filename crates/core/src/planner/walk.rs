@@ -12,6 +12,7 @@ use super::dedup::SeenMap;
 use super::expand::NULL_KEY;
 use super::layer::{KeptFactors, Layer, NodeBuilder};
 use super::order::{GroupOrder, Merger, Phase};
+use super::ranking::key_of_rank;
 use crate::error::{CoreError, Result};
 use std::collections::hash_map::Entry;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
@@ -175,10 +176,7 @@ pub(super) fn walk_layer(
         if !switched {
             visited.insert(picked.node, picked.rank);
         }
-        let key = match picked.rank {
-            0 => NULL_KEY,
-            r => input.rank_order[r as usize - 1] + 1,
-        };
+        let key = key_of_rank(input.rank_order, picked.rank);
         let c = Taken {
             total: picked.total,
             node: picked.node,
