@@ -528,7 +528,8 @@ impl InfoPlanner {
     /// and keeps at most `walk.limit` (an error in exact mode, a cut in pruned mode). Children
     /// are not built here: a child's hash comes from its parent's and the one factor its
     /// information changes, and the next layer builds the kept children's beliefs in parallel.
-    /// On several threads another thread confirms the merges the walk assumes, as it goes.
+    /// On several threads another thread confirms the merges the walk assumes, as it goes,
+    /// and the walking thread joins it when the walk is over.
     fn select(
         &mut self,
         layout: &Layout,
@@ -576,9 +577,14 @@ impl InfoPlanner {
                     next,
                     stats,
                 } => {
-                    let _closer = assumed.closer();
-                    let back = walk_layer(buffers, groups, next, &input, stats, Some(assumed));
+                    let back = {
+                        let _closer = assumed.closer();
+                        walk_layer(buffers, groups, next, &input, stats, Some(assumed))
+                    };
                     *walked.lock().unwrap_or_else(|e| e.into_inner()) = Some(back);
+                    // What the other thread has not confirmed yet (all of it, when that
+                    // thread starts late) is shared with it.
+                    assumed.confirm(&builder, scratch.compare_halves(width));
                 }
                 SelectJob::Confirm => assumed.confirm(&builder, scratch.compare_halves(width)),
             };

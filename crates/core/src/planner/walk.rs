@@ -244,6 +244,9 @@ pub(super) fn walk_layer(
 /// each would move the counter's cache line between the two threads at every merge.
 const PUBLISH_EVERY: usize = 16;
 
+/// A confirming thread takes this many published merges at a time.
+const CONFIRM_CHUNK: usize = 16;
+
 /// At most this many merges of one walk are assumed; the walk confirms any after them itself.
 const MAX_ASSUMED: usize = 1 << 16;
 
@@ -254,6 +257,9 @@ pub(super) struct AssumedMerges {
     /// Two words a merge: each edge packed as parent << 32 | key.
     pairs: Vec<AtomicU64>,
     published: AtomicUsize,
+    /// How many merges a confirming thread has taken: both threads confirm once the walk
+    /// is over, each taking the next [`CONFIRM_CHUNK`].
+    claimed: AtomicUsize,
     closed: AtomicBool,
     differ: AtomicBool,
 }
@@ -285,6 +291,7 @@ impl AssumedMerges {
             self.pairs.resize_with(room, || AtomicU64::new(0));
         }
         *self.published.get_mut() = 0;
+        *self.claimed.get_mut() = 0;
         *self.closed.get_mut() = false;
         *self.differ.get_mut() = false;
     }
@@ -314,22 +321,36 @@ impl AssumedMerges {
         self.published.store(n, Ordering::Release);
     }
 
-    /// Confirms every merge as it comes, until the walk closes them: each must join
-    /// bit-identical children. `a` and `b` are scratch of the belief's width.
+    /// Confirms merges as they come, until the walk closes them: each must join
+    /// bit-identical children. `a` and `b` are scratch of the belief's width. Any number of
+    /// threads may confirm at once (the walking thread joins once its walk is over); each
+    /// merge is confirmed by one of them.
     pub(super) fn confirm(&self, builder: &NodeBuilder<'_>, (a, b): (&mut [f64], &mut [f64])) {
-        let mut done = 0;
         let mut spins = 0u32;
         loop {
             // `closed` first: once it is seen set, `published` is final.
             let closed = self.closed.load(Ordering::Acquire);
             let published = self.published.load(Ordering::Acquire);
-            while done < published {
-                let x = unpack(self.pairs[2 * done].load(Ordering::Relaxed));
-                let y = unpack(self.pairs[2 * done + 1].load(Ordering::Relaxed));
-                if !builder.same_child(x, y, a, b) {
-                    self.differ.store(true, Ordering::Relaxed);
+            loop {
+                let from = self.claimed.load(Ordering::Relaxed);
+                if from >= published {
+                    break;
                 }
-                done += 1;
+                let to = (from + CONFIRM_CHUNK).min(published);
+                if self
+                    .claimed
+                    .compare_exchange_weak(from, to, Ordering::Relaxed, Ordering::Relaxed)
+                    .is_err()
+                {
+                    continue;
+                }
+                for n in from..to {
+                    let x = unpack(self.pairs[2 * n].load(Ordering::Relaxed));
+                    let y = unpack(self.pairs[2 * n + 1].load(Ordering::Relaxed));
+                    if !builder.same_child(x, y, a, b) {
+                        self.differ.store(true, Ordering::Relaxed);
+                    }
+                }
                 spins = 0;
             }
             if closed {
@@ -381,9 +402,9 @@ mod tests {
         assert!(visited.contains(9, 4) && !visited.contains(9, 3));
     }
 
-    /// A thread confirming while merges are still being handed over sees every one of them:
-    /// it passes a run of equal children and flags the one pair that differs, wherever it
-    /// falls in the run.
+    /// Two threads confirming while merges are still being handed over see every one of
+    /// them between them: they pass a run of equal children and flag the one pair that
+    /// differs, wherever it falls in the run.
     #[test]
     fn merges_confirmed_while_handed_over_flag_a_pair_that_differs() {
         let layout = Layout::uniform(2, 2).unwrap();
@@ -426,6 +447,11 @@ mod tests {
                         }
                     }
                     merges.publish(run);
+                });
+                // A second confirming thread, as the walking thread is once its walk ends.
+                s.spawn(|| {
+                    let (mut a, mut b) = (vec![0.0; 4], vec![0.0; 4]);
+                    merges.confirm(&builder, (&mut a, &mut b));
                 });
                 let (mut a, mut b) = (vec![0.0; 4], vec![0.0; 4]);
                 merges.confirm(&builder, (&mut a, &mut b));
