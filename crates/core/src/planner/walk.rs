@@ -257,8 +257,8 @@ pub(super) struct AssumedMerges {
     /// Two words a merge: each edge packed as parent << 32 | key.
     pairs: Vec<AtomicU64>,
     published: AtomicUsize,
-    /// How many merges a confirming thread has taken: both threads confirm once the walk
-    /// is over, each taking the next [`CONFIRM_CHUNK`].
+    /// How many merges the confirming threads have taken between them, [`CONFIRM_CHUNK`]
+    /// at a time (the walking thread joins once its walk is over).
     claimed: AtomicUsize,
     closed: AtomicBool,
     differ: AtomicBool,
