@@ -375,8 +375,9 @@ impl InfoPlanner {
                                 let key = key_of_rank(rank_order, rank);
                                 hasher.hash((row, forwarded[local]), key, &mut buf)
                             };
-                            // Hashing the whole ordered head (16 or more per list) cost more
-                            // than the walk saved: it takes about a fifth of it.
+                            // Only what the walk is expected to take: hashing the whole
+                            // ordered head (16 or more per list) cost more than it saved,
+                            // since the walk takes about a fifth of it.
                             order
                                 .by_priority
                                 .hash_head(expected_take(&head_hints.0, g), &mut hash);
