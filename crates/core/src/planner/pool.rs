@@ -14,11 +14,12 @@ pub(super) type Workers<'w> = (&'w mut Scratch, &'w Mutex<Vec<Scratch>>, &'w Lay
 
 /// Keeps the pool's other threads awake from the end of one parallel section of a plan to
 /// the start of the next: a sleeping rayon worker takes tens of microseconds to wake on a
-/// virtual machine, a good part of a layer. At the end of a section one spinner per other
-/// thread is spawned; it spins until the next section begins (or the plan ends) and then
-/// returns, so that its thread, awake, takes the new section's work. Spinners never run
-/// other work, and one that lands on the planning thread itself returns at once, so a
-/// spinner can delay another thread by at most one layer and never blocks the plan.
+/// virtual machine, a good part of a layer. Each helper that joins a section leaves one
+/// spinner on its own queue; once its share is done the spinner spins until the next
+/// section begins (or the plan ends) and then returns, so that its thread, awake, takes the
+/// new section's work. Spinners never run other work, and one that runs anywhere but on the
+/// thread that spawned it, or on the planning thread, returns at once, so a spinner can
+/// delay another thread by at most one layer and never blocks the plan.
 pub(super) struct WarmPool {
     state: Arc<WarmState>,
 }
@@ -41,27 +42,35 @@ impl WarmPool {
     }
 
     /// A parallel section begins: the spinners return.
-    pub(super) fn begin(&self) {
+    fn begin(&self) {
         self.state.section.fetch_add(1, Ordering::Release);
     }
 
-    /// A parallel section has ended: spin the other threads until the next one begins.
-    pub(super) fn bridge(&self) {
+    /// Spawns one spinner for the section now running, onto this thread's own queue. A
+    /// helper calls it as it joins a section, so that its thread picks the spinner up as
+    /// soon as its share is done: spawned by the planning thread at the section's end, each
+    /// spinner cost that thread about two microseconds a section.
+    ///
+    /// The spinner spins only on the thread that spawned it. Another thread could steal it
+    /// while waiting for a rayon scope, and one waiting for this very section's scope (the
+    /// planning thread, when the plan was called from outside the pool) would then spin
+    /// until a next section that cannot begin.
+    fn spin_after_section(&self) {
         let section = self.state.section.load(Ordering::Acquire);
-        for _ in 1..rayon::current_num_threads() {
-            let state = Arc::clone(&self.state);
-            rayon::spawn(move || {
-                if rayon::current_thread_index() == state.owner {
-                    return;
-                }
-                let mut spins = 0u32;
-                while state.section.load(Ordering::Acquire) == section
-                    && !state.stop.load(Ordering::Acquire)
-                {
-                    pause(&mut spins);
-                }
-            });
-        }
+        let state = Arc::clone(&self.state);
+        let spawner = rayon::current_thread_index();
+        rayon::spawn(move || {
+            let here = rayon::current_thread_index();
+            if here != spawner || here == state.owner {
+                return;
+            }
+            let mut spins = 0u32;
+            while state.section.load(Ordering::Acquire) == section
+                && !state.stop.load(Ordering::Acquire)
+            {
+                pause(&mut spins);
+            }
+        });
     }
 }
 
@@ -75,14 +84,17 @@ impl Drop for WarmPool {
 /// group from a shared queue, and this thread spins (never sleeps) until the last group is
 /// done. A helper that starts late (its pool busy) finds the queue empty and returns; a
 /// sleeping wait for a latch would cost a wake-up per layer, tens of microseconds on a
-/// virtual machine.
+/// virtual machine. With `warm` given, the section begins there (its spinners return) and
+/// each helper leaves a spinner behind for itself when its share is done.
 pub(super) fn share_groups<W: Send>(
     works: Vec<W>,
-    scratch: &mut Scratch,
-    spare: &Mutex<Vec<Scratch>>,
-    layout: &Layout,
+    (scratch, spare, layout): Workers<'_>,
+    warm: Option<&WarmPool>,
     run: &(dyn Fn(&mut Scratch, usize, W) + Sync),
 ) {
+    if let Some(warm) = warm {
+        warm.begin();
+    }
     let total = works.len();
     let queue = Mutex::new(works.into_iter().enumerate().collect::<VecDeque<_>>());
     let finished = AtomicUsize::new(0);
@@ -106,9 +118,19 @@ pub(super) fn share_groups<W: Send>(
             run(scratch, g, work);
         }
     };
+    // Helpers that joined, and those that have left: this thread waits for the second to
+    // catch up with the first before it waits for the scope, since a thread waiting for a
+    // scope steals queued jobs, and would take (and drop) a helper's spinner.
+    let started = AtomicUsize::new(0);
+    let left = AtomicUsize::new(0);
     rayon::scope(|s| {
         for _ in 1..rayon::current_num_threads() {
             s.spawn(|_| {
+                started.fetch_add(1, Ordering::AcqRel);
+                let _left = Finished(&left);
+                if let Some(warm) = warm {
+                    warm.spin_after_section();
+                }
                 let taken = spare.lock().unwrap_or_else(|e| e.into_inner()).pop();
                 let mut own = taken
                     .filter(|s| s.width() == layout.len() && s.factors() == layout.num_factors())
@@ -119,7 +141,9 @@ pub(super) fn share_groups<W: Send>(
         }
         drain(scratch, true);
         let mut spins = 0u32;
-        while finished.load(Ordering::Acquire) < total {
+        while finished.load(Ordering::Acquire) < total
+            || left.load(Ordering::Acquire) < started.load(Ordering::Acquire)
+        {
             pause(&mut spins);
         }
     });

@@ -402,9 +402,9 @@ impl InfoPlanner {
             }
             let mut sharded_back = None;
             if parallel {
-                let warm = warm.get_or_insert_with(WarmPool::new);
-                warm.begin();
-                share_groups(works, scratch, &self.helper_scratch, &layout, &run_group);
+                let warm = &*warm.get_or_insert_with(WarmPool::new);
+                let workers = (&mut *scratch, &self.helper_scratch, &layout);
+                share_groups(works, workers, Some(warm), &run_group);
                 if sharded {
                     self.shards.resize_with(SHARDS, Shard::default);
                     let lists: Vec<_> = self.groups[..n_groups].iter().map(|g| &g.hashed).collect();
@@ -426,17 +426,16 @@ impl InfoPlanner {
                         shard.dedup(s, &dedup, scratch.compare_halves(width));
                     };
                     let shards: Vec<&mut Shard> = self.shards.iter_mut().collect();
-                    share_groups(shards, scratch, &self.helper_scratch, &layout, &run_shard);
+                    let workers = (&mut *scratch, &self.helper_scratch, &layout);
+                    share_groups(shards, workers, Some(warm), &run_shard);
                     sharded_back = Some(number_survivors(
                         &self.shards,
                         &mut self.next,
                         (scratch, &self.helper_scratch, &layout),
-                        limit,
-                        t,
+                        (limit, t, warm),
                         &mut stats,
                     ));
                 }
-                warm.bridge();
             } else {
                 for (g, work) in works.into_iter().enumerate() {
                     run_group(scratch, g, work);
@@ -591,9 +590,8 @@ impl InfoPlanner {
             };
             let scratch = self.scratch.get_or_insert_with(|| Scratch::new(layout));
             if self.assumed_before > CONFIRM_INLINE_MAX {
-                warm.begin();
-                share_groups(jobs, scratch, &self.helper_scratch, layout, &run);
-                warm.bridge();
+                let workers = (scratch, &self.helper_scratch, layout);
+                share_groups(jobs, workers, Some(warm), &run);
             } else {
                 // The last walk assumed a handful of merges: confirming them here costs less
                 // than a parallel section for the walk and the confirmation.
@@ -640,8 +638,7 @@ fn number_survivors(
     shards: &[Shard],
     next: &mut Layer,
     (scratch, spare, layout): Workers<'_>,
-    limit: usize,
-    t: usize,
+    (limit, t, warm): (usize, usize, &WarmPool),
     stats: &mut PlanStats,
 ) -> Result<Vec<(u32, u32)>> {
     let kept: usize = shards.iter().map(|s| s.survivors.len()).sum();
@@ -655,9 +652,8 @@ fn number_survivors(
     let ranges = split_numbering(shards, &mut next.g, &mut next.given, &mut back);
     share_groups(
         ranges,
-        scratch,
-        spare,
-        layout,
+        (scratch, spare, layout),
+        Some(warm),
         &|_, _, range: Numbering<'_>| range.run(shards),
     );
     stats.nodes += kept as u64;
