@@ -410,4 +410,37 @@ mod tests {
             assert_eq!(walked, all);
         }
     }
+
+    /// Any number of groups, empty ones among them (at the ends and between), merges to the
+    /// global order, and a merge over no groups yields nothing.
+    #[test]
+    fn the_merge_handles_every_group_count_and_empty_groups() {
+        for count in 0..=9usize {
+            let mut groups: Vec<GroupOrder> = (0..count).map(|_| GroupOrder::default()).collect();
+            let mut all = Vec::new();
+            for (g, group) in groups.iter_mut().enumerate() {
+                let n = if g % 3 == 1 { 0 } else { 5 + 7 * g };
+                for i in 0..n {
+                    let score = ((i * 31 + g * 17) % 23) as f64;
+                    let key = order_key(score, (g * 1000 + i) as u32, (i % 3) as u32);
+                    group.by_priority.list.push((key, score));
+                    group.by_total.list.push(key);
+                    all.push(key);
+                }
+                group.by_priority.prepare(Some(2));
+                group.by_total.prepare(Some(1));
+            }
+            all.sort_unstable();
+            let mut merger = Merger::default();
+            for phase in [Phase::Priority, Phase::Total] {
+                merger.start(&groups, phase);
+                let mut walked = Vec::new();
+                while let Some(p) = merger.pop(&mut groups) {
+                    walked.push(order_key(p.total, p.node, p.rank));
+                }
+                assert_eq!(walked, all, "{count} groups, {phase:?}");
+                assert!(merger.pop(&mut groups).is_none());
+            }
+        }
+    }
 }
