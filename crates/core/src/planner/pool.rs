@@ -15,10 +15,11 @@ pub(super) type Workers<'w> = (&'w mut Scratch, &'w Mutex<Vec<Scratch>>, &'w Lay
 /// Keeps the pool's other threads awake from the end of one parallel section of a plan to
 /// the start of the next: a sleeping rayon worker takes tens of microseconds to wake on a
 /// virtual machine, a good part of a layer. Each helper that joins a section leaves one
-/// spinner on its own queue; once its share is done the spinner spins until the next
+/// spinner on its own queue (and the planning thread spawns one after the section for each
+/// helper that did not join); once its share is done the spinner spins until the next
 /// section begins (or the plan ends) and then returns, so that its thread, awake, takes the
-/// new section's work. Spinners never run other work, and one that runs anywhere but on the
-/// thread that spawned it, or on the planning thread, returns at once, so a spinner can
+/// new section's work. Spinners never run other work, and one that lands on the planning
+/// thread (or a helper's anywhere but on its helper) returns at once, so a spinner can
 /// delay another thread by at most one layer and never blocks the plan.
 pub(super) struct WarmPool {
     state: Arc<WarmState>,
@@ -46,22 +47,29 @@ impl WarmPool {
         self.state.section.fetch_add(1, Ordering::Release);
     }
 
-    /// Spawns one spinner for the section now running, onto this thread's own queue. A
-    /// helper calls it as it joins a section, so that its thread picks the spinner up as
-    /// soon as its share is done: spawned by the planning thread at the section's end, each
-    /// spinner cost that thread about two microseconds a section.
+    /// Spawns one spinner for the section now running. A helper calls it as it joins a
+    /// section (`Spawned::ByHelper`), so that its thread picks the spinner up from its own
+    /// queue as soon as its share is done: spawned by the planning thread at each section's
+    /// end, spinners cost that thread about two microseconds a section. The planning thread
+    /// still spawns one after a section for each helper that did not join it
+    /// (`Spawned::AfterSection`): a helper that has gone to sleep would otherwise get no
+    /// spinner, sleep on, and come late to every section after.
     ///
-    /// The spinner spins only on the thread that spawned it. Another thread could steal it
-    /// while waiting for a rayon scope, and one waiting for this very section's scope (the
-    /// planning thread, when the plan was called from outside the pool) would then spin
-    /// until a next section that cannot begin.
-    fn spin_after_section(&self) {
+    /// A helper's spinner spins only on the thread that spawned it. Another thread could
+    /// steal it while waiting for a rayon scope, and one waiting for this very section's
+    /// scope (the planning thread, when the plan was called from outside the pool) would
+    /// then spin until a next section that cannot begin. One spawned after the section has
+    /// no such scope to block.
+    fn spin_after_section(&self, spawned: Spawned) {
         let section = self.state.section.load(Ordering::Acquire);
         let state = Arc::clone(&self.state);
-        let spawner = rayon::current_thread_index();
+        let pinned = match spawned {
+            Spawned::ByHelper => Some(rayon::current_thread_index()),
+            Spawned::AfterSection => None,
+        };
         rayon::spawn(move || {
             let here = rayon::current_thread_index();
-            if here != spawner || here == state.owner {
+            if pinned.is_some_and(|spawner| here != spawner) || here == state.owner {
                 return;
             }
             let mut spins = 0u32;
@@ -72,6 +80,15 @@ impl WarmPool {
             }
         });
     }
+}
+
+/// Who spawns a spinner, and when.
+#[derive(Clone, Copy)]
+enum Spawned {
+    /// A helper, as it joins the section.
+    ByHelper,
+    /// The planning thread, once the section is over.
+    AfterSection,
 }
 
 impl Drop for WarmPool {
@@ -124,12 +141,19 @@ pub(super) fn share_groups<W: Send>(
     let started = AtomicUsize::new(0);
     let left = AtomicUsize::new(0);
     rayon::scope(|s| {
+        // The thread this closure runs on: it may run a helper's job itself, late, while it
+        // waits for the scope, and that does not make it a helper.
+        let lead = rayon::current_thread_index();
         for _ in 1..rayon::current_num_threads() {
-            s.spawn(|_| {
-                started.fetch_add(1, Ordering::AcqRel);
-                let _left = Finished(&left);
-                if let Some(warm) = warm {
-                    warm.spin_after_section();
+            let (started, left) = (&started, &left);
+            s.spawn(move |_| {
+                let joined = rayon::current_thread_index() != lead;
+                let _left = joined.then(|| {
+                    started.fetch_add(1, Ordering::AcqRel);
+                    Finished(left)
+                });
+                if let Some(warm) = warm.filter(|_| joined) {
+                    warm.spin_after_section(Spawned::ByHelper);
                 }
                 let taken = spare.lock().unwrap_or_else(|e| e.into_inner()).pop();
                 let mut own = taken
@@ -147,6 +171,11 @@ pub(super) fn share_groups<W: Send>(
             pause(&mut spins);
         }
     });
+    if let Some(warm) = warm {
+        for _ in started.into_inner()..rayon::current_num_threads() - 1 {
+            warm.spin_after_section(Spawned::AfterSection);
+        }
+    }
 }
 
 /// One step of a spin-wait: a CPU pause, and every so often a yield to the OS, so that a
