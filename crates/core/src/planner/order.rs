@@ -402,13 +402,18 @@ mod tests {
         all.sort_unstable();
         let mut merger = Merger::default();
         for phase in [Phase::Priority, Phase::Total] {
-            merger.start(&groups, phase);
-            let mut walked = Vec::new();
-            while let Some(p) = merger.pop(&mut groups) {
-                walked.push(order_key(p.total, p.node, p.rank));
-            }
-            assert_eq!(walked, all);
+            assert_eq!(merge_all(&mut merger, &mut groups, phase), all);
         }
+    }
+
+    /// Every key a merge over `groups` by `phase` yields, in order.
+    fn merge_all(merger: &mut Merger, groups: &mut [GroupOrder], phase: Phase) -> Vec<u128> {
+        merger.start(groups, phase);
+        let mut walked = Vec::new();
+        while let Some(p) = merger.pop(groups) {
+            walked.push(order_key(p.total, p.node, p.rank));
+        }
+        walked
     }
 
     /// Any number of groups, empty ones among them (at the ends and between), merges to the
@@ -433,11 +438,7 @@ mod tests {
             all.sort_unstable();
             let mut merger = Merger::default();
             for phase in [Phase::Priority, Phase::Total] {
-                merger.start(&groups, phase);
-                let mut walked = Vec::new();
-                while let Some(p) = merger.pop(&mut groups) {
-                    walked.push(order_key(p.total, p.node, p.rank));
-                }
+                let walked = merge_all(&mut merger, &mut groups, phase);
                 assert_eq!(walked, all, "{count} groups, {phase:?}");
                 assert!(merger.pop(&mut groups).is_none());
             }
