@@ -101,17 +101,15 @@ impl Drop for WarmPool {
 /// group from a shared queue, and this thread spins (never sleeps) until the last group is
 /// done. A helper that starts late (its pool busy) finds the queue empty and returns; a
 /// sleeping wait for a latch would cost a wake-up per layer, tens of microseconds on a
-/// virtual machine. With `warm` given, the section begins there (its spinners return) and
-/// each helper leaves a spinner behind for itself when its share is done.
+/// virtual machine. The section begins on `warm` (its spinners return), and each helper
+/// leaves a spinner for itself on its own queue.
 pub(super) fn share_groups<W: Send>(
     works: Vec<W>,
     (scratch, spare, layout): Workers<'_>,
-    warm: Option<&WarmPool>,
+    warm: &WarmPool,
     run: &(dyn Fn(&mut Scratch, usize, W) + Sync),
 ) {
-    if let Some(warm) = warm {
-        warm.begin();
-    }
+    warm.begin();
     let total = works.len();
     let queue = Mutex::new(works.into_iter().enumerate().collect::<VecDeque<_>>());
     let finished = AtomicUsize::new(0);
@@ -152,7 +150,7 @@ pub(super) fn share_groups<W: Send>(
                     started.fetch_add(1, Ordering::AcqRel);
                     Finished(left)
                 });
-                if let Some(warm) = warm.filter(|_| joined) {
+                if joined {
                     warm.spin_after_section(Spawned::ByHelper);
                 }
                 let taken = spare.lock().unwrap_or_else(|e| e.into_inner()).pop();
@@ -171,10 +169,8 @@ pub(super) fn share_groups<W: Send>(
             pause(&mut spins);
         }
     });
-    if let Some(warm) = warm {
-        for _ in started.into_inner()..rayon::current_num_threads() - 1 {
-            warm.spin_after_section(Spawned::AfterSection);
-        }
+    for _ in started.into_inner()..rayon::current_num_threads() - 1 {
+        warm.spin_after_section(Spawned::AfterSection);
     }
 }
 

@@ -404,7 +404,7 @@ impl InfoPlanner {
             if parallel {
                 let warm = &*warm.get_or_insert_with(WarmPool::new);
                 let workers = (&mut *scratch, &self.helper_scratch, &layout);
-                share_groups(works, workers, Some(warm), &run_group);
+                share_groups(works, workers, warm, &run_group);
                 if sharded {
                     self.shards.resize_with(SHARDS, Shard::default);
                     let lists: Vec<_> = self.groups[..n_groups].iter().map(|g| &g.hashed).collect();
@@ -427,7 +427,7 @@ impl InfoPlanner {
                     };
                     let shards: Vec<&mut Shard> = self.shards.iter_mut().collect();
                     let workers = (&mut *scratch, &self.helper_scratch, &layout);
-                    share_groups(shards, workers, Some(warm), &run_shard);
+                    share_groups(shards, workers, warm, &run_shard);
                     sharded_back = Some(number_survivors(
                         &self.shards,
                         &mut self.next,
@@ -591,7 +591,7 @@ impl InfoPlanner {
             let scratch = self.scratch.get_or_insert_with(|| Scratch::new(layout));
             if self.assumed_before > CONFIRM_INLINE_MAX {
                 let workers = (scratch, &self.helper_scratch, layout);
-                share_groups(jobs, workers, Some(warm), &run);
+                share_groups(jobs, workers, warm, &run);
             } else {
                 // The last walk assumed a handful of merges: confirming them here costs less
                 // than a parallel section for the walk and the confirmation.
@@ -653,7 +653,7 @@ fn number_survivors(
     share_groups(
         ranges,
         (scratch, spare, layout),
-        Some(warm),
+        warm,
         &|_, _, range: Numbering<'_>| range.run(shards),
     );
     stats.nodes += kept as u64;
