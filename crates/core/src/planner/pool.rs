@@ -148,11 +148,10 @@ pub(super) fn share_groups<W: Send>(
                 let joined = rayon::current_thread_index() != lead;
                 let _left = joined.then(|| {
                     started.fetch_add(1, Ordering::AcqRel);
-                    Finished(left)
-                });
-                if joined {
+                    let leaving = Finished(left);
                     warm.spin_after_section(Spawned::ByHelper);
-                }
+                    leaving
+                });
                 let taken = spare.lock().unwrap_or_else(|e| e.into_inner()).pop();
                 let mut own = taken
                     .filter(|s| s.width() == layout.len() && s.factors() == layout.num_factors())
