@@ -115,7 +115,7 @@ pub fn topic_schema(topic: Topic) -> Value {
                 ("t", int()),
                 (
                     "reason",
-                    json!({"enum": ["start", "observation", "exhausted"]}),
+                    json!({"enum": infogive_core::runner::PLAN_REASONS}),
                 ),
                 ("mode", json!({"enum": ["exact", "pruned"]})),
                 ("start_belief", nullable_belief()),

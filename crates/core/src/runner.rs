@@ -284,8 +284,17 @@ enum Reason {
     Horizon,
 }
 
+/// Every `reason` a plan record can give, as the log writes it (the `/infogive/plan`
+/// schema's enum is built from it, so a reason missing here fails the log-schema tests).
+pub const PLAN_REASONS: [&str; 4] = [
+    Reason::Start.name(),
+    Reason::Observation.name(),
+    Reason::Exhausted.name(),
+    Reason::Horizon.name(),
+];
+
 impl Reason {
-    fn name(self) -> &'static str {
+    const fn name(self) -> &'static str {
         match self {
             Reason::Start => "start",
             Reason::Observation => "observation",
