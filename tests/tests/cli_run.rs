@@ -191,7 +191,7 @@ fn the_same_seed_gives_the_same_results_with_1_and_2_threads() {
 #[test]
 fn bad_configs_exit_with_code_2_name_the_key_and_write_nothing() {
     let tmp = tempfile::tempdir().unwrap();
-    let cases: [(&str, &str, &str); 7] = [
+    let cases: [(&str, &str, &str); 15] = [
         (
             "unknown key",
             "[human]\nweights = [1.0, 1.0, 1.0, 1.0, 1.0]\ncolour = 3\n",
@@ -227,10 +227,52 @@ fn bad_configs_exit_with_code_2_name_the_key_and_write_nothing() {
             "[human]\nweights = [1.0, 1.0]\n",
             "human.weights",
         ),
+        (
+            "huge weight",
+            "[human]\nweights = [1e300, 1.0, 1.0, 1.0, 1.0]\n",
+            "human.weights",
+        ),
+        (
+            "huge null score",
+            "[human]\nweights = [1.0, 1.0, 1.0, 1.0, 1.0]\nnull = 1e308\n",
+            "score.null",
+        ),
+        (
+            "name escaping results",
+            "name = \"../escape\"\n[human]\nweights = [1.0, 1.0, 1.0, 1.0, 1.0]\n",
+            "name",
+        ),
+        (
+            "empty name",
+            "name = \"\"\n[human]\nweights = [1.0, 1.0, 1.0, 1.0, 1.0]\n",
+            "name",
+        ),
+        (
+            "three start coordinates",
+            "[human]\nweights = [1.0, 1.0, 1.0, 1.0, 1.0]\n[gridworld]\nn = 3\nm = 1\nstart = [1, 1, 1]\n",
+            "start has 3 coordinates",
+        ),
+        (
+            "a grid too large for memory",
+            "[human]\nweights = [1.0, 1.0, 1.0, 1.0, 1.0]\n[gridworld]\nn = 64\nm = 1\n",
+            "n = 64",
+        ),
+        (
+            "a beam too wide for memory",
+            "[human]\nweights = [1.0, 1.0, 1.0, 1.0, 1.0]\n[gridworld]\nn = 20\nm = 1\n[planner]\nbeam_width = 20000\n",
+            "planner.beam_width = 20000",
+        ),
+        (
+            "zones cones that miss the tables",
+            "[domain]\nkind = \"zones\"\n[zones]\nview_range_m = 0.2\n[human]\nweights = [1.0, 1.0, 1.0, 1.0, 1.0]\n",
+            "view cone",
+        ),
     ];
     for (what, body, key) in cases {
         let mut text = String::from("[domain]\nkind = \"gridworld\"\n");
-        if !body.contains("[gridworld]") {
+        if body.contains("[domain]") {
+            text.clear();
+        } else if !body.contains("[gridworld]") {
             text.push_str("[gridworld]\nn = 3\nm = 1\n");
         }
         let (pre, post) = body.split_at(body.find('[').unwrap());
@@ -263,4 +305,114 @@ fn an_unwritable_output_folder_is_an_error_before_any_work() {
     std::fs::write(&blocker, b"x").unwrap();
     let out = blocker.join("out");
     assert_eq!(cli(&["run", &cfg, "--out", out.to_str().unwrap()]), 2);
+}
+
+#[test]
+fn a_run_that_fails_before_any_trial_finishes_leaves_an_earlier_results_folder_as_it_was() {
+    let tmp = tempfile::tempdir().unwrap();
+    let good = write_config(tmp.path(), "small.toml", SMALL_GRID);
+    let out = tmp.path().join("out");
+    assert_eq!(cli(&["run", &good, "--out", out.to_str().unwrap()]), 0);
+    let files = [
+        "summary.json",
+        "episodes.csv",
+        "log.mcap",
+        "table.md",
+        "table.csv",
+    ];
+    let before: Vec<Vec<u8>> = files
+        .iter()
+        .map(|f| std::fs::read(out.join(f)).unwrap())
+        .collect();
+    // Exact search that may keep one node a layer: every trial fails while it plans.
+    let failing = SMALL_GRID.replace(
+        "[log]",
+        "[planner]\nmode = \"exact\"\nmax_nodes = 1\n\n[log]",
+    );
+    let bad = write_config(tmp.path(), "failing.toml", &failing);
+    assert_ne!(cli(&["run", &bad, "--out", out.to_str().unwrap()]), 0);
+    for (f, old) in files.iter().zip(&before) {
+        assert_eq!(&std::fs::read(out.join(f)).unwrap(), old, "{f} changed");
+    }
+    assert!(
+        !out.join("log.mcap.tmp").exists(),
+        "a temporary log was left"
+    );
+}
+
+#[test]
+fn a_run_without_a_log_removes_an_earlier_runs_log() {
+    let tmp = tempfile::tempdir().unwrap();
+    let with_log = write_config(tmp.path(), "small.toml", SMALL_GRID);
+    let out = tmp.path().join("out");
+    assert_eq!(cli(&["run", &with_log, "--out", out.to_str().unwrap()]), 0);
+    assert!(out.join("log.mcap").is_file());
+    let no_log = SMALL_GRID.replace("[log]\nbeliefs = true", "[log]\nmcap = false");
+    assert_ne!(no_log, SMALL_GRID, "the config changed");
+    let cfg = write_config(tmp.path(), "nolog.toml", &no_log);
+    assert_eq!(cli(&["run", &cfg, "--out", out.to_str().unwrap()]), 0);
+    assert!(out.join("summary.json").is_file());
+    assert!(
+        !out.join("log.mcap").exists(),
+        "the earlier run's log poses as this one's"
+    );
+}
+
+#[test]
+fn out_of_range_flags_are_bad_input_naming_the_flag() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path(), "small.toml", SMALL_GRID);
+    let out = tmp.path().join("out");
+    let out = out.to_str().unwrap();
+    for (flag, value) in [
+        ("--trials", "0"),
+        ("--threads", "0"),
+        ("--threads", "100000"),
+    ] {
+        let args = ["infogive", "run", cfg.as_str(), "--out", out, flag, value];
+        let err = infogive_cli::run(clap::Parser::parse_from(args)).expect_err(flag);
+        assert_eq!(infogive_cli::error::exit_code(&err), 2, "{flag} {value}");
+        assert!(
+            format!("{err:#}").starts_with(&format!("{flag} = {value} is out of range")),
+            "{flag} {value}: {err:#}"
+        );
+    }
+    assert!(!tmp.path().join("out").exists());
+}
+
+#[test]
+fn table_rejects_a_summary_with_broken_rows_naming_the_file_and_field() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let summary = dir.join("summary.json");
+    for (text, field) in [
+        (r#"{"experiment": "x"}"#, "no \"rows\" list"),
+        (r#"{"rows": [{"garbage": 1}]}"#, "rows[0].domain"),
+        (
+            r#"{"rows": [{"domain": "gridworld", "n": 4, "m": 1, "f": "identity", "trials": 3, "human_score": {"mean": "high"}}]}"#,
+            "rows[0].human_score.mean",
+        ),
+    ] {
+        std::fs::write(&summary, text).unwrap();
+        let err = infogive_cli::table::table(dir).expect_err(field);
+        assert_eq!(infogive_cli::error::exit_code(&err), 2, "{field}");
+        let message = format!("{err:#}");
+        assert!(
+            message.contains(field) && message.contains("summary.json"),
+            "{message}"
+        );
+        assert!(!dir.join("table.md").exists(), "{field}: wrote a table");
+    }
+}
+
+#[test]
+fn topview_rejects_a_gridworld_config_before_making_its_folder() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path(), "small.toml", SMALL_GRID);
+    let out = tmp.path().join("views");
+    assert_eq!(cli(&["topview", &cfg, "--out", out.to_str().unwrap()]), 2);
+    assert!(
+        !out.exists(),
+        "topview made its folder for a config it rejects"
+    );
 }

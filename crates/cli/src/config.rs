@@ -6,7 +6,7 @@
 use crate::error::bad_input;
 use anyhow::Result;
 use infogive_core::planner::PlanMode;
-use infogive_core::score::{GainFn, ScoreParams};
+use infogive_core::score::{GainFn, MAX_SCORE_MAGNITUDE, ScoreParams};
 use infogive_sim::gridworld::GridConfig;
 use infogive_sim::zones::ZonesConfig;
 use serde::Deserialize;
@@ -15,6 +15,11 @@ use serde::Deserialize;
 pub const MAX_TRIALS: usize = 100_000;
 /// The largest step cap.
 pub const MAX_STEP_CAP: usize = 1_000_000;
+/// The most candidate edges a layer may hold: nodes kept (the beam, or exact mode's node
+/// limit) × (informations + null). About 70 bytes each, so 2.4 GB at this bound.
+pub const MAX_LAYER_CANDIDATES: usize = 1 << 25;
+/// The longest experiment name; names are folder names under `results/`.
+pub const MAX_NAME_LEN: usize = 100;
 
 /// A config file as written.
 #[derive(Debug, Clone, Deserialize)]
@@ -217,6 +222,15 @@ impl DomainSpec {
             DomainSpec::Zones(z) => (z.n_zones, z.n_objects),
         }
     }
+
+    /// Candidate edges per node of a layer: every information (At and NotAt of each type
+    /// and cell, or In and NotIn of each object and zone) and null.
+    pub fn edges_per_node(&self) -> usize {
+        match self {
+            DomainSpec::Grid(g) => 2 * g.k_types * g.cells() + 1,
+            DomainSpec::Zones(z) => 2 * z.n_objects * z.n_zones + 1,
+        }
+    }
 }
 
 /// The human of one row, checked.
@@ -296,6 +310,9 @@ impl Experiment {
                 raw.trials,
                 &format!("1..={MAX_TRIALS}"),
             ));
+        }
+        if let Some(name) = &raw.name {
+            check_name(name)?;
         }
         if raw.step_cap == 0 || raw.step_cap > MAX_STEP_CAP {
             return Err(out_of_range(
@@ -389,6 +406,24 @@ impl Experiment {
                     DomainSpec::Zones(Box::new(z))
                 }
             };
+            let edges = domain.edges_per_node();
+            let (nodes_key, nodes) = match mode {
+                PlanMode::Pruned { beam_width } => ("planner.beam_width", beam_width),
+                PlanMode::Exact { max_nodes } => ("planner.max_nodes", max_nodes),
+            };
+            if nodes.saturating_mul(edges) > MAX_LAYER_CANDIDATES {
+                let at = if raw.rows.is_empty() {
+                    String::new()
+                } else {
+                    format!("rows[{r}]: ")
+                };
+                return Err(bad_input(format!(
+                    "{at}{nodes_key} = {nodes} is out of range for this domain ({edges} \
+                     candidate edges a node), allowed: 1..={} (nodes × edges a layer at most \
+                     {MAX_LAYER_CANDIDATES}, about 2.4 GB)",
+                    MAX_LAYER_CANDIDATES / edges
+                )));
+            }
             let f_text = row
                 .f
                 .clone()
@@ -440,12 +475,12 @@ impl Experiment {
             if let Some((i, w)) = weights
                 .iter()
                 .enumerate()
-                .find(|(_, w)| !w.is_finite() || **w < 0.0)
+                .find(|(_, w)| !(0.0..=MAX_SCORE_MAGNITUDE).contains(*w))
             {
                 return Err(out_of_range(
                     &format!("{w_key}[{i}]"),
-                    w,
-                    "a finite number >= 0",
+                    format!("{w:e}"),
+                    &format!("a number in [0, {MAX_SCORE_MAGNITUDE:e}]"),
                 ));
             }
             let eps = raw.human.forward_epsilon;
@@ -479,6 +514,23 @@ impl Experiment {
             rows,
         })
     }
+}
+
+/// An experiment name becomes a folder under `results/`: one path component of letters,
+/// digits, `-`, `_` and `.`, not starting with `.`.
+fn check_name(name: &str) -> Result<()> {
+    let allowed = |c: char| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.');
+    if name.is_empty()
+        || name.len() > MAX_NAME_LEN
+        || name.starts_with('.')
+        || !name.chars().all(allowed)
+    {
+        return Err(bad_input(format!(
+            "name = {name:?} is not allowed, allowed: 1..={MAX_NAME_LEN} letters, digits, \
+             '-', '_' or '.', not starting with '.' (it names the folder results/<name>)"
+        )));
+    }
+    Ok(())
 }
 
 fn row_prefix(raw: &RawConfig, r: usize, section: &str) -> String {

@@ -250,6 +250,39 @@ pub fn prepare_out_dir(dir: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Builds each row's domain for its first trial before anything is written, so that a
+/// config the domain rejects (zones cones that miss a table, say) fails with nothing
+/// written.
+pub fn check_domains(exp: &Experiment) -> Result<()> {
+    for (r, row) in exp.rows.iter().enumerate() {
+        let seed = trial_seed(exp.seed, r, 0);
+        let at = || format!("row {:?}", row.label);
+        match &row.domain {
+            DomainSpec::Grid(g) => {
+                GridDomain::new(g.clone(), seed)
+                    .map_err(bad_input)
+                    .with_context(at)?;
+            }
+            DomainSpec::Zones(z) => {
+                ZonesDomain::new((**z).clone(), seed)
+                    .map_err(bad_input)
+                    .with_context(at)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Removes a file left by an earlier run that this run does not write.
+pub fn remove_stale(path: &Path) -> Result<()> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(e).with_context(|| format!("removing the stale {}", path.display()))
+        }
+        _ => Ok(()),
+    }
+}
+
 /// What `run` wrote.
 #[derive(Debug, Clone)]
 pub struct RunOutput {
@@ -264,6 +297,7 @@ pub struct RunOutput {
 /// Runs an experiment into `dir`: trials in parallel (in the current rayon pool), written
 /// in (row, trial) order, so outputs do not depend on the thread count.
 pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
+    check_domains(exp)?;
     prepare_out_dir(dir)?;
     let jobs: Vec<(usize, usize)> = (0..exp.rows.len())
         .flat_map(|r| (0..exp.trials).map(move |t| (r, t)))
@@ -327,9 +361,22 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
     }
     bar.finish_and_clear();
     let cancelled = CANCELLED.load(Ordering::SeqCst);
+    if results.is_empty()
+        && let Some(e) = failure
+    {
+        // Nothing finished: an earlier run's results in `dir` stay as they were.
+        if let Some(log) = log {
+            log.abandon();
+        }
+        return Err(e);
+    }
     // Whatever happened, what finished goes to disk, whole.
-    if let Some(log) = log {
-        log.finish()?;
+    match log {
+        Some(log) => {
+            log.finish()?;
+        }
+        // A log of an earlier run would pose as this run's.
+        None => remove_stale(&dir.join("log.mcap"))?,
     }
     let summary = summarize(exp, &results, cancelled);
     crate::write_atomically(
@@ -344,6 +391,9 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
     }
     crate::write_atomically(&dir.join("episodes.csv"), csv.as_bytes())?;
     if let Some(e) = failure {
+        // The finished trials' table, so that every file in `dir` is of this run; the
+        // trial's failure is the error to report.
+        crate::table::table(dir).ok();
         return Err(e);
     }
     Ok(RunOutput {

@@ -158,6 +158,12 @@ pub fn run(cli: Cli) -> Result<()> {
             let mut raw: config::RawConfig = toml::from_str(&text)
                 .map_err(|e| error::bad_input(format!("{}: {e}", config.display())))?;
             if let Some(t) = trials {
+                if !(1..=config::MAX_TRIALS).contains(&t) {
+                    return Err(error::bad_input(format!(
+                        "--trials = {t} is out of range, allowed: 1..={}",
+                        config::MAX_TRIALS
+                    )));
+                }
                 raw.trials = t;
             }
             if let Some(s) = seed {
@@ -165,11 +171,7 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             let exp = config::Experiment::from_raw(raw, &stem)
                 .with_context(|| format!("in {}", config.display()))?;
-            if threads == Some(0) {
-                return Err(error::bad_input(
-                    "--threads = 0 is out of range, allowed: >= 1",
-                ));
-            }
+            check_threads(threads)?;
             let dir = out.unwrap_or_else(|| PathBuf::from("results").join(&exp.name));
             install_ctrlc();
             let pool = rayon::ThreadPoolBuilder::new()
@@ -203,6 +205,10 @@ pub fn run(cli: Cli) -> Result<()> {
                 .and_then(|s| s.to_str())
                 .unwrap_or("experiment");
             let exp = config::Experiment::from_toml(&text, stem)?;
+            if !matches!(exp.rows[0].domain, config::DomainSpec::Zones(_)) {
+                return Err(error::bad_input("topview needs domain.kind = \"zones\""));
+            }
+            experiment::check_domains(&exp)?;
             let dir = out.unwrap_or_else(|| PathBuf::from("results").join(&exp.name));
             experiment::prepare_out_dir(&dir)?;
             let (svg, png) = scene_log::draw_initial_scene(&exp, steps, &dir)?;
@@ -218,7 +224,10 @@ pub fn run(cli: Cli) -> Result<()> {
             config,
             out,
             threads,
-        } => learn_cmd::run_learn(&config, out, threads),
+        } => {
+            check_threads(threads)?;
+            learn_cmd::run_learn(&config, out, threads)
+        }
         Command::Plan { problem, out } => {
             let text = if problem.as_os_str() == "-" {
                 std::io::read_to_string(std::io::stdin())
@@ -236,6 +245,18 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+    }
+}
+
+/// The most worker threads `--threads` may ask for.
+pub const MAX_THREADS: usize = 1024;
+
+fn check_threads(threads: Option<usize>) -> Result<()> {
+    match threads {
+        Some(t) if !(1..=MAX_THREADS).contains(&t) => Err(error::bad_input(format!(
+            "--threads = {t} is out of range, allowed: 1..={MAX_THREADS}"
+        ))),
+        _ => Ok(()),
     }
 }
 
@@ -259,4 +280,29 @@ pub fn write_atomically(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
     std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))?;
     Ok(())
+}
+
+/// The temporary sibling a plot is drawn into: `<stem>.tmp.<ext>`, so that plotters picks
+/// the format from the extension and no file at `path` is ever half written.
+pub fn temporary_plot_path(path: &std::path::Path) -> PathBuf {
+    match path.extension().and_then(|e| e.to_str()) {
+        Some(ext) => path.with_extension(format!("tmp.{ext}")),
+        None => path.with_extension("tmp"),
+    }
+}
+
+/// Draws a plot through [`temporary_plot_path`] and a rename; the temporary is removed on
+/// error. `draw` must drop its backend before it returns (plotters writes on `present`).
+pub fn draw_atomically(
+    path: &std::path::Path,
+    draw: impl FnOnce(&std::path::Path) -> Result<()>,
+) -> Result<()> {
+    let tmp = temporary_plot_path(path);
+    let drawn = draw(&tmp)
+        .and_then(|()| std::fs::rename(&tmp, path).map_err(anyhow::Error::from))
+        .with_context(|| format!("writing {}", path.display()));
+    if drawn.is_err() {
+        std::fs::remove_file(&tmp).ok();
+    }
+    drawn
 }

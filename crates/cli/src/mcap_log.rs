@@ -229,6 +229,13 @@ impl LogWriter {
         Ok(())
     }
 
+    /// Drops the log unfinished and removes its temporary file: `path` is left as it was.
+    pub fn abandon(self) {
+        let tmp = self.tmp.clone();
+        drop(self);
+        std::fs::remove_file(tmp).ok();
+    }
+
     /// Writes the summary section and footer, then renames the file to its real name.
     pub fn finish(mut self) -> Result<PathBuf> {
         self.writer.finish().context("finishing the MCAP log")?;

@@ -1,7 +1,7 @@
 //! `infogive table RESULTS_DIR`: Table 1 beside the paper's numbers.
 
 use crate::error::bad_input;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use serde_json::Value;
 use std::path::Path;
 
@@ -49,7 +49,7 @@ pub fn table(dir: &Path) -> Result<String> {
         serde_json::from_str(&text).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
     let rows = summary["rows"]
         .as_array()
-        .context("summary.json has no rows")?;
+        .ok_or_else(|| bad_input(format!("{}: no \"rows\" list", path.display())))?;
     let mut md = String::from(
         "| experiment | score (ours) | 95% CI | score (paper) | ours/paper | info/step (ours) | info/step (paper) | plan s/episode (ours) | runtime s (paper) | paper/ours runtime |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
@@ -57,17 +57,35 @@ pub fn table(dir: &Path) -> Result<String> {
     let mut csv = String::from(
         "domain,n,m,f,trials,score,score_ci95_low,score_ci95_high,paper_score,score_ratio,info_per_step,paper_info_per_step,plan_runtime_s,paper_runtime_s,speedup\n",
     );
-    for r in rows {
-        let domain = r["domain"].as_str().unwrap_or("");
-        let n = r["n"].as_u64().unwrap_or(0) as usize;
-        let m = r["m"].as_u64().unwrap_or(0) as usize;
-        let f = r["f"].as_str().unwrap_or("");
-        let score = r["human_score"]["mean"].as_f64().unwrap_or(f64::NAN);
-        let lo = r["human_score"]["ci95_low"].as_f64().unwrap_or(f64::NAN);
-        let hi = r["human_score"]["ci95_high"].as_f64().unwrap_or(f64::NAN);
-        let ips = r["info_per_step"]["mean"].as_f64().unwrap_or(f64::NAN);
-        let rt = r["plan_runtime_s"]["mean"].as_f64().unwrap_or(f64::NAN);
-        let trials = r["trials"].as_u64().unwrap_or(0);
+    for (i, r) in rows.iter().enumerate() {
+        let field = |name: &str, what: &str| {
+            bad_input(format!(
+                "{}: rows[{i}].{name} is missing or not {what}",
+                path.display()
+            ))
+        };
+        let text = |name: &str| r[name].as_str().ok_or_else(|| field(name, "a string"));
+        let count = |name: &str| {
+            r[name]
+                .as_u64()
+                .ok_or_else(|| field(name, "a whole number"))
+        };
+        let domain = text("domain")?;
+        let n = count("n")? as usize;
+        let m = count("m")? as usize;
+        let f = text("f")?;
+        let trials = count("trials")?;
+        // A row without finished trials (an interrupted run) has no means: null in JSON.
+        let number = |name: &str, part: &str| match r[name][part].as_f64() {
+            Some(x) => Ok(x),
+            None if trials == 0 && r[name][part].is_null() => Ok(f64::NAN),
+            None => Err(field(&format!("{name}.{part}"), "a number")),
+        };
+        let score = number("human_score", "mean")?;
+        let lo = number("human_score", "ci95_low")?;
+        let hi = number("human_score", "ci95_high")?;
+        let ips = number("info_per_step", "mean")?;
+        let rt = number("plan_runtime_s", "mean")?;
         let short = match f {
             "identity" => "id",
             "square" => "sq",
@@ -102,14 +120,14 @@ pub fn table(dir: &Path) -> Result<String> {
             }
         }
     }
-    if !plot_rows.is_empty() {
+    let (svg, png) = (dir.join("table.svg"), dir.join("table.png"));
+    if plot_rows.is_empty() {
+        // No row has a paper counterpart: an earlier run's plot would pose as this one's.
+        crate::experiment::remove_stale(&svg)?;
+        crate::experiment::remove_stale(&png)?;
+    } else {
         let title = summary["experiment"].as_str().unwrap_or("Table 1");
-        crate::table_plot::draw_table(
-            &plot_rows,
-            title,
-            &dir.join("table.svg"),
-            &dir.join("table.png"),
-        )?;
+        crate::table_plot::draw_table(&plot_rows, title, &svg, &png)?;
     }
     crate::write_atomically(&dir.join("table.md"), md.as_bytes())?;
     crate::write_atomically(&dir.join("table.csv"), csv.as_bytes())?;

@@ -32,17 +32,16 @@ fn bar_label(labels: &[String], x: f64) -> String {
 /// Draws both panels into `svg` and `png`.
 pub fn draw_table(rows: &[PlotRow], title: &str, svg: &Path, png: &Path) -> Result<()> {
     crate::topview::register_fonts();
-    {
-        let root = SVGBackend::new(svg, (1100, 520)).into_drawing_area();
+    crate::draw_atomically(svg, |tmp| {
+        let root = SVGBackend::new(tmp, (1100, 520)).into_drawing_area();
         draw_on(&root, rows, title)?;
-        root.present().context("writing the SVG")?;
-    }
-    {
-        let root = BitMapBackend::new(png, (1100, 520)).into_drawing_area();
+        root.present().context("drawing the SVG")
+    })?;
+    crate::draw_atomically(png, |tmp| {
+        let root = BitMapBackend::new(tmp, (1100, 520)).into_drawing_area();
         draw_on(&root, rows, title)?;
-        root.present().context("writing the PNG")?;
-    }
-    Ok(())
+        root.present().context("drawing the PNG")
+    })
 }
 
 fn draw_on<DB: DrawingBackend>(

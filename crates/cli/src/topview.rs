@@ -54,19 +54,16 @@ pub fn register_fonts() {
 /// Draws the top view of `state` to an SVG file and a PNG file.
 pub fn draw_top_view(state: &VisualState, svg_path: &Path, png_path: &Path) -> Result<()> {
     register_fonts();
-    {
-        let root = SVGBackend::new(svg_path, TOP_VIEW_SIZE_PX).into_drawing_area();
+    crate::draw_atomically(svg_path, |tmp| {
+        let root = SVGBackend::new(tmp, TOP_VIEW_SIZE_PX).into_drawing_area();
         draw_top_view_on(&root, state)?;
-        root.present()
-            .map_err(|e| anyhow!("writing {}: {e}", svg_path.display()))?;
-    }
-    {
-        let root = BitMapBackend::new(png_path, TOP_VIEW_SIZE_PX).into_drawing_area();
+        root.present().map_err(|e| anyhow!("drawing the SVG: {e}"))
+    })?;
+    crate::draw_atomically(png_path, |tmp| {
+        let root = BitMapBackend::new(tmp, TOP_VIEW_SIZE_PX).into_drawing_area();
         draw_top_view_on(&root, state)?;
-        root.present()
-            .map_err(|e| anyhow!("writing {}: {e}", png_path.display()))?;
-    }
-    Ok(())
+        root.present().map_err(|e| anyhow!("drawing the PNG: {e}"))
+    })
 }
 
 fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {

@@ -120,13 +120,13 @@ impl Weights {
 }
 
 fn check_weight(what: &str, factor: usize, value: usize, w: f64) -> Result<()> {
-    if !w.is_finite() || w < 0.0 {
+    if !(0.0..=crate::score::MAX_SCORE_MAGNITUDE).contains(&w) {
         return Err(CoreError::BadNumber {
             what: what.into(),
             factor,
             value,
             found: w,
-            allowed: ">= 0",
+            allowed: "in [0, 1e100]",
         });
     }
     Ok(())

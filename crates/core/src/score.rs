@@ -121,8 +121,13 @@ impl Default for ScoreParams {
     }
 }
 
+/// The largest magnitude of a score parameter and of a weight: a plan sums scores over up
+/// to millions of steps, and squares gains, so larger values could overflow to infinity.
+pub const MAX_SCORE_MAGNITUDE: f64 = 1e100;
+
 impl ScoreParams {
-    /// Checks the ranges: finite numbers; a positive threshold for f = log; penalty ≥ 0.
+    /// Checks the ranges: numbers of magnitude at most [`MAX_SCORE_MAGNITUDE`]; a positive
+    /// threshold for f = log; penalty ≥ 0.
     pub fn check(&self) -> Result<()> {
         let finite = [
             ("score.threshold", self.threshold),
@@ -131,11 +136,13 @@ impl ScoreParams {
             ("score.repeat_penalty", self.repeat_penalty),
         ];
         for (name, x) in finite {
-            if !x.is_finite() {
+            if x.is_nan() || x.abs() > MAX_SCORE_MAGNITUDE {
                 return Err(CoreError::OutOfRange {
                     name: name.into(),
                     found: x.to_string(),
-                    allowed: "a finite number".into(),
+                    allowed: format!(
+                        "a number in [-{MAX_SCORE_MAGNITUDE:e}, {MAX_SCORE_MAGNITUDE:e}]"
+                    ),
                 });
             }
         }

@@ -83,6 +83,19 @@ fn unknown_and_missing_keys_are_rejected() {
     assert!(err.to_string().contains("missing field `m`"), "{err}");
 }
 
+#[test]
+fn start_needs_exactly_two_coordinates() {
+    for coords in [vec![1, 1, 1], vec![1], vec![]] {
+        let n = coords.len();
+        let err = parse(&[("n", V::U(4)), ("m", V::U(1)), ("start", V::A(coords))]).unwrap_err();
+        assert!(
+            err.to_string()
+                .contains(&format!("start has {n} coordinates, allowed: exactly 2")),
+            "{err}"
+        );
+    }
+}
+
 fn message(c: &GridConfig) -> String {
     c.validate().unwrap_err().to_string()
 }
@@ -99,13 +112,23 @@ fn validation_names_the_key_and_range() {
     );
     assert_eq!(
         message(&GridConfig::new(0, 1)),
-        "n = 0 is out of range, allowed: 1..=4096"
+        "n = 0 is out of range, allowed: 1..=64"
     );
     let mut c = GridConfig::new(4, 1);
     c.k_types = 0;
+    assert_eq!(message(&c), "k_types = 0 is out of range, allowed: 1..=255");
+    // The human's belief is bounded: 40² cells × 5 values = 8000 pass, 41² × 5 do not, and
+    // more types shrink the largest grid.
+    GridConfig::new(40, 1).validate().unwrap();
     assert_eq!(
-        message(&c),
-        "k_types = 0 is out of range, allowed: 1..=4096"
+        message(&GridConfig::new(41, 1)),
+        "n = 41 is out of range, allowed: at most 40 with k_types = 4 (n² × 5 values per cell \
+         must be at most 8192, else the human's belief exhausts memory)"
+    );
+    let mut c = GridConfig::new(8, 1);
+    c.k_types = 255;
+    assert!(
+        message(&c).starts_with("n = 8 is out of range, allowed: at most 5 with k_types = 255")
     );
     let mut c = GridConfig::new(4, 1);
     c.start = [4, 0];
@@ -148,7 +171,7 @@ fn without_empty_every_cell_holds_an_object() {
     c.m = 4;
     c.validate().unwrap();
     c.k_types = 1;
-    assert!(message(&c).starts_with("k_types = 1 is out of range, allowed: 2..=4096"));
+    assert!(message(&c).starts_with("k_types = 1 is out of range, allowed: 2..=255"));
 }
 
 #[test]

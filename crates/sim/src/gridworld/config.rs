@@ -6,9 +6,13 @@ use thiserror::Error;
 /// Default number of object types K (`T1..T4`).
 pub const DEFAULT_K_TYPES: usize = 4;
 /// Largest grid side accepted by [`GridConfig::validate`].
-pub const MAX_N: usize = 4096;
+pub const MAX_N: usize = 64;
 /// Largest number of object types accepted by [`GridConfig::validate`].
-pub const MAX_K_TYPES: usize = 4096;
+pub const MAX_K_TYPES: usize = 255;
+/// The most values the human's belief may hold (n² cells × values per cell): a run's
+/// memory grows with the square of it (about 260 MB at 5,120 values, 1.3 GB at 11,520, with
+/// the default beam), so larger grids would exhaust the machine.
+pub const MAX_BELIEF_VALUES: usize = 8192;
 
 /// Configuration of Domain 1 (§6.1), as read from a TOML `[domain]` table.
 ///
@@ -17,18 +21,19 @@ pub const MAX_K_TYPES: usize = 4096;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GridConfig {
-    /// Grid side N, in cells (the grid has N² cells). Required; allowed `1..=4096`.
+    /// Grid side N, in cells (the grid has N² cells). Required; allowed `1..=64`, and
+    /// n² × values per cell at most [`MAX_BELIEF_VALUES`].
     pub n: usize,
     /// Number of objects M. Required; allowed `1..=n²`, and exactly `n²` when
     /// `empty_value = false`.
     pub m: usize,
-    /// Number of object types K, named `T1..TK`. Default 4; allowed `1..=4096`
-    /// (`2..=4096` when `empty_value = false`, so that a cell has two values).
+    /// Number of object types K, named `T1..TK`. Default 4; allowed `1..=255`
+    /// (`2..=255` when `empty_value = false`, so that a cell has two values).
     #[serde(default = "default_k_types")]
     pub k_types: usize,
     /// The agent's start cell `[x, y]`. Default `[0, 0]` (the south-west corner); each
     /// coordinate in `0..n`.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "two_coordinates")]
     pub start: [usize; 2],
     /// Probability that a Detect(t) reports "present" when no object of type t is at the cell.
     /// Default 0; allowed `[0, 1)`, and `detect_false_positive + detect_false_negative < 1`.
@@ -123,6 +128,20 @@ impl GridConfig {
             ));
         }
         let cells = self.cells();
+        let values = cells * self.values_per_cell();
+        if values > MAX_BELIEF_VALUES {
+            return Err(out_of_range(
+                "n",
+                self.n,
+                format!(
+                    "at most {} with k_types = {} (n² × {} values per cell must be at most \
+                     {MAX_BELIEF_VALUES}, else the human's belief exhausts memory)",
+                    (MAX_BELIEF_VALUES / self.values_per_cell()).isqrt(),
+                    self.k_types,
+                    self.values_per_cell()
+                ),
+            ));
+        }
         if self.empty_value {
             if !(1..=cells).contains(&self.m) {
                 return Err(out_of_range("m", self.m, format!("1..={cells} (n²)")));
@@ -161,4 +180,15 @@ impl GridConfig {
         }
         Ok(())
     }
+}
+
+/// `start` as exactly two coordinates: serde's fixed-size arrays ignore extra elements.
+fn two_coordinates<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[usize; 2], D::Error> {
+    let v = Vec::<usize>::deserialize(d)?;
+    <[usize; 2]>::try_from(v.as_slice()).map_err(|_| {
+        serde::de::Error::custom(format!(
+            "start has {} coordinates, allowed: exactly 2 ([x, y])",
+            v.len()
+        ))
+    })
 }

@@ -82,7 +82,7 @@ mod plan;
 
 pub use action::{Dir, GridAction, GridObservation, type_name};
 pub use belief::{Cell, GridBelief, RESOLVED_TOLERANCE, TIE_TOLERANCE};
-pub use config::{DEFAULT_K_TYPES, GridConfig, GridError, MAX_K_TYPES, MAX_N};
+pub use config::{DEFAULT_K_TYPES, GridConfig, GridError, MAX_BELIEF_VALUES, MAX_K_TYPES, MAX_N};
 
 use belief::Model;
 use infogive_core::belief::{FactoredBelief, Layout};
