@@ -86,15 +86,17 @@ pub fn draw_curves(
     png: &Path,
 ) -> Result<()> {
     crate::topview::register_fonts();
-    {
-        let root = SVGBackend::new(svg, PLOT_SIZE_PX).into_drawing_area();
+    let svg_drawn = crate::draw_atomically(svg, |tmp| {
+        let root = SVGBackend::new(tmp, PLOT_SIZE_PX).into_drawing_area();
         curves_on(&root, bands, changes, title)?;
-        root.present().map_err(err)?;
-    }
-    let root = BitMapBackend::new(png, PLOT_SIZE_PX).into_drawing_area();
-    curves_on(&root, bands, changes, title)?;
-    root.present().map_err(err)?;
-    Ok(())
+        root.present().map_err(err)
+    });
+    let png_drawn = crate::draw_atomically(png, |tmp| {
+        let root = BitMapBackend::new(tmp, PLOT_SIZE_PX).into_drawing_area();
+        curves_on(&root, bands, changes, title)?;
+        root.present().map_err(err)
+    });
+    svg_drawn.and(png_drawn)
 }
 
 fn curves_on<DB: DrawingBackend>(
@@ -192,15 +194,17 @@ fn curves_on<DB: DrawingBackend>(
 /// Draws the by-type (or by-zone) bars to an SVG and a PNG file.
 pub fn draw_by_type(bars: &[Bar], title: &str, svg: &Path, png: &Path) -> Result<()> {
     crate::topview::register_fonts();
-    {
-        let root = SVGBackend::new(svg, PLOT_SIZE_PX).into_drawing_area();
+    let svg_drawn = crate::draw_atomically(svg, |tmp| {
+        let root = SVGBackend::new(tmp, PLOT_SIZE_PX).into_drawing_area();
         bars_on(&root, bars, title)?;
-        root.present().map_err(err)?;
-    }
-    let root = BitMapBackend::new(png, PLOT_SIZE_PX).into_drawing_area();
-    bars_on(&root, bars, title)?;
-    root.present().map_err(err)?;
-    Ok(())
+        root.present().map_err(err)
+    });
+    let png_drawn = crate::draw_atomically(png, |tmp| {
+        let root = BitMapBackend::new(tmp, PLOT_SIZE_PX).into_drawing_area();
+        bars_on(&root, bars, title)?;
+        root.present().map_err(err)
+    });
+    svg_drawn.and(png_drawn)
 }
 
 fn bars_on<DB: DrawingBackend>(

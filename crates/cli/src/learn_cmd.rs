@@ -10,10 +10,10 @@
 use crate::config::{DomainSpec, Experiment, Row, trial_seed};
 use crate::curves::{self, Band};
 use crate::error::bad_input;
-use crate::experiment::{human_parts, prepare_out_dir};
+use crate::experiment::{CANCELLED, human_parts, prepare_out_dir};
 use crate::mcap_log::LogWriter;
 use crate::records::{LogMessage, Recorder, Topic};
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, anyhow};
 use infogive_core::domain::Domain;
 use infogive_core::info::InfoSpace;
 use infogive_core::observer::{Observer, StepRecord};
@@ -25,6 +25,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 pub use crate::learn_config::{
     LearnConfig, MAX_EPISODES, PreferenceChange, RECOVERY_WINDOW, RawEpsilon, RawLearn, RawMlp,
@@ -128,6 +129,10 @@ fn run_trial_in<D: Domain>(
         }
         agent_config.fold_values = Some(value_count);
     }
+    let input_width = agent_config.fold_values.unwrap_or(belief_len)
+        + usize::from(agent_config.given_bit)
+        + usize::from(agent_config.history);
+    crate::learn_config::check_network_size(&agent_config.mlp, input_width)?;
     let mut agent =
         LearningAgent::new(belief_len, &agent_config, trial_seed(seed, 2, 0)).map_err(bad_input)?;
     let config = EpisodeConfig {
@@ -243,8 +248,15 @@ pub struct LearnSummary {
     pub m: usize,
     /// Base seed.
     pub seed: u64,
-    /// Trials.
+    /// Trials finished (the figures cover these).
     pub trials: usize,
+    /// Trials the config asked for.
+    pub trials_asked: usize,
+    /// True when Ctrl-C stopped the run early (the figures cover the finished trials).
+    pub cancelled: bool,
+    /// The first failing trial's error, when one failed (the figures cover the finished
+    /// trials; the command still exits with that error).
+    pub failure: Option<String>,
     /// Episodes per trial.
     pub episodes: usize,
     /// Episodes of the ε decay.
@@ -331,6 +343,7 @@ pub fn run_learn(config: &Path, out: Option<PathBuf>, threads: Option<usize>) ->
         return Err(bad_input("--threads = 0 is out of range, allowed: >= 1"));
     }
     let dir = out.unwrap_or_else(|| PathBuf::from("results").join(&exp.name));
+    crate::install_ctrlc();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
         .build()
@@ -357,17 +370,97 @@ pub fn run_learn(config: &Path, out: Option<PathBuf>, threads: Option<usize>) ->
             ))
             .collect::<String>()
     );
+    if summary.cancelled {
+        eprintln!(
+            "interrupted: the {} finished trials of {} are in {}",
+            summary.trials,
+            summary.trials_asked,
+            dir.display()
+        );
+    }
     Ok(())
 }
 
 /// Runs the trials in the current rayon pool and writes the folder; returns the summary.
+///
+/// Like `run`: a Ctrl-C ([`CANCELLED`]) or a failing trial stops new trials from starting;
+/// the trials that finished are written out whole (every file through a temporary sibling
+/// and a rename), then the first failure is returned, or the summary says `cancelled`.
+/// When no trial finished, nothing is written and the folder keeps what it held.
 pub fn learn_experiment(exp: &Experiment, lc: &LearnConfig, dir: &Path) -> Result<LearnSummary> {
     prepare_out_dir(dir)?;
     let started = std::time::Instant::now();
-    let trials: Vec<TrialOut> = (0..lc.trials)
+    let failed = AtomicBool::new(false);
+    let outcomes: Vec<Option<Result<TrialOut>>> = (0..lc.trials)
         .into_par_iter()
-        .map(|t| run_trial(exp, lc, t))
-        .collect::<Result<_>>()?;
+        .map(|t| {
+            if CANCELLED.load(Ordering::SeqCst) || failed.load(Ordering::SeqCst) {
+                return None;
+            }
+            let out = run_trial(exp, lc, t);
+            if out.is_err() {
+                failed.store(true, Ordering::SeqCst);
+            }
+            Some(out)
+        })
+        .collect();
+    let mut trials = Vec::with_capacity(outcomes.len());
+    let mut failure = None;
+    for outcome in outcomes.into_iter().flatten() {
+        match outcome {
+            Ok(t) => trials.push(t),
+            Err(e) => {
+                failure.get_or_insert(e);
+            }
+        }
+    }
+    let cancelled = CANCELLED.load(Ordering::SeqCst);
+    if trials.is_empty() {
+        return Err(failure.unwrap_or_else(|| {
+            anyhow!(
+                "interrupted before any trial finished: nothing was written to {}",
+                dir.display()
+            )
+        }));
+    }
+    let failure_text = failure.as_ref().map(|e| format!("{e:#}"));
+    let written = write_outputs(exp, lc, dir, &trials, started, cancelled, failure_text);
+    match (failure, written) {
+        (None, written) => written,
+        (Some(e), Ok(s)) => {
+            eprintln!(
+                "the {} finished trials of {} are in {}",
+                s.trials,
+                s.trials_asked,
+                dir.display()
+            );
+            Err(e)
+        }
+        (Some(e), Err(w)) => {
+            eprintln!("error: writing the finished trials: {w:#}");
+            Err(e)
+        }
+    }
+}
+
+/// Writes every output of the finished `trials` (at least one) into `dir`, each through a
+/// temporary sibling and a rename. A file that cannot be written does not stop the others;
+/// the first such error is returned once all were tried.
+fn write_outputs(
+    exp: &Experiment,
+    lc: &LearnConfig,
+    dir: &Path,
+    trials: &[TrialOut],
+    started: std::time::Instant,
+    cancelled: bool,
+    failure: Option<String>,
+) -> Result<LearnSummary> {
+    let mut first_error: Option<anyhow::Error> = None;
+    let mut keep = |r: Result<()>| {
+        if let Err(e) = r {
+            first_error.get_or_insert(e);
+        }
+    };
     let points: Vec<CurvePoint> = trials.iter().flat_map(|t| t.points.clone()).collect();
 
     // curves.csv
@@ -387,13 +480,16 @@ pub fn learn_experiment(exp: &Experiment, lc: &LearnConfig, dir: &Path) -> Resul
             p.steps
         ));
     }
-    crate::write_atomically(&dir.join("curves.csv"), csv.as_bytes())?;
+    keep(crate::write_atomically(
+        &dir.join("curves.csv"),
+        csv.as_bytes(),
+    ));
 
     // by_type.csv
     let row = &exp.rows[0];
     let names = &trials[0].group_names;
     let mut groups = GroupSums::default();
-    for t in &trials {
+    for t in trials {
         for (src, dst) in [
             (&t.groups.learned, &mut groups.learned),
             (&t.groups.oracle, &mut groups.oracle),
@@ -434,53 +530,10 @@ pub fn learn_experiment(exp: &Experiment, lc: &LearnConfig, dir: &Path) -> Resul
             oracle: om,
         });
     }
-    crate::write_atomically(&dir.join("by_type.csv"), by_type.as_bytes())?;
-
-    // Plots.
-    let bands = Band::of(&points, lc.episodes);
-    let change_eps: Vec<usize> = lc.changes.iter().map(|c| c.episode).collect();
-    let title = format!(
-        "{}: {} (N={}, M={}), {} trials",
-        exp.name,
-        row.domain.kind(),
-        row.domain.n_m().0,
-        row.domain.n_m().1,
-        lc.trials
-    );
-    curves::draw_curves(
-        &bands,
-        &change_eps,
-        &title,
-        &dir.join("curves.svg"),
-        &dir.join("curves.png"),
-    )?;
-    curves::draw_by_type(
-        &bars,
-        &format!(
-            "{}: mean score of given information by {group_word}",
-            exp.name
-        ),
-        &dir.join("by_type.svg"),
-        &dir.join("by_type.png"),
-    )?;
-
-    // log.mcap
-    if exp.log.mcap {
-        let topics = [
-            Topic::Episode,
-            Topic::Plan,
-            Topic::Step,
-            Topic::Summary,
-            Topic::Train,
-        ];
-        let mut log = LogWriter::create(&dir.join("log.mcap"), &topics, None)?;
-        for t in &trials {
-            for (messages, slots) in &t.logs {
-                log.write_trial(messages, *slots)?;
-            }
-        }
-        log.finish()?;
-    }
+    keep(crate::write_atomically(
+        &dir.join("by_type.csv"),
+        by_type.as_bytes(),
+    ));
 
     // summary.json
     let means = episode_means(&points, lc.episodes);
@@ -507,7 +560,10 @@ pub fn learn_experiment(exp: &Experiment, lc: &LearnConfig, dir: &Path) -> Resul
         n,
         m,
         seed: exp.seed,
-        trials: lc.trials,
+        trials: trials.len(),
+        trials_asked: lc.trials,
+        cancelled,
+        failure,
         episodes: lc.episodes,
         decay_episodes: lc.decay_episodes,
         history: lc.agent.history,
@@ -529,9 +585,70 @@ pub fn learn_experiment(exp: &Experiment, lc: &LearnConfig, dir: &Path) -> Resul
         changes,
         runtime_s: started.elapsed().as_secs_f64(),
     };
-    crate::write_atomically(
+    keep(crate::write_atomically(
         &dir.join("summary.json"),
         (serde_json::to_string_pretty(&summary)? + "\n").as_bytes(),
-    )?;
-    Ok(summary)
+    ));
+
+    // Plots.
+    let bands = Band::of(&points, lc.episodes);
+    let change_eps: Vec<usize> = lc.changes.iter().map(|c| c.episode).collect();
+    let title = format!(
+        "{}: {} (N={}, M={}), {} trials",
+        exp.name,
+        row.domain.kind(),
+        row.domain.n_m().0,
+        row.domain.n_m().1,
+        trials.len()
+    );
+    keep(curves::draw_curves(
+        &bands,
+        &change_eps,
+        &title,
+        &dir.join("curves.svg"),
+        &dir.join("curves.png"),
+    ));
+    keep(curves::draw_by_type(
+        &bars,
+        &format!(
+            "{}: mean score of given information by {group_word}",
+            exp.name
+        ),
+        &dir.join("by_type.svg"),
+        &dir.join("by_type.png"),
+    ));
+
+    // log.mcap (written to log.mcap.tmp, renamed on `finish`).
+    if exp.log.mcap {
+        keep(write_log(trials, &dir.join("log.mcap")));
+    }
+    match first_error {
+        Some(e) => Err(e),
+        None => Ok(summary),
+    }
+}
+
+/// The learning agent's MCAP log of `trials`, one episode after another on the log clock;
+/// on failure the temporary file is removed, so only a whole log ever stands at `path`.
+fn write_log(trials: &[TrialOut], path: &Path) -> Result<()> {
+    let topics = [
+        Topic::Episode,
+        Topic::Plan,
+        Topic::Step,
+        Topic::Summary,
+        Topic::Train,
+    ];
+    let written = LogWriter::create(path, &topics, None).and_then(|mut log| {
+        for t in trials {
+            for (messages, slots) in &t.logs {
+                log.write_trial(messages, *slots)?;
+            }
+        }
+        log.finish()
+    });
+    if written.is_err() {
+        // `LogWriter` writes `log.mcap.tmp` (see `mcap_log`).
+        let _ = std::fs::remove_file(path.with_extension("mcap.tmp"));
+    }
+    written.map(|_| ())
 }

@@ -13,6 +13,20 @@ pub const MAX_EPISODES: usize = 100_000;
 pub const RECOVERY_WINDOW: usize = 3;
 /// The fraction of the oracle's score that counts as learned.
 pub const TARGET_RATIO: f64 = 0.9;
+/// The widest hidden layer `learn.mlp.hidden` may hold.
+pub const MAX_HIDDEN_WIDTH: usize = 4096;
+/// The most hidden layers `learn.mlp.hidden` may hold.
+pub const MAX_HIDDEN_LAYERS: usize = 16;
+/// The most rows `learn.mlp.batch` may ask for.
+pub const MAX_BATCH: usize = 65_536;
+/// The most trainable parameters (weights and biases, the input layer included) the
+/// network may have: 2^22, 32 MiB of f64 a copy. A trial holds about six copies (the
+/// weights, their gradient and transpose, and the same again in the planner's snapshot).
+pub const MAX_PARAMS: usize = 1 << 22;
+/// The most values a batch's buffers may hold: `batch × (sum of hidden widths + 1)`
+/// (activations; a trial holds four such buffers) and `batch × input width` (the sampled
+/// rows): 2^22, 32 MiB of f64 each.
+pub const MAX_BATCH_VALUES: usize = 1 << 22;
 
 /// `[learn.epsilon]`.
 #[derive(Debug, Clone, Deserialize)]
@@ -147,6 +161,88 @@ fn out_of_range(key: &str, found: impl std::fmt::Display, allowed: &str) -> anyh
     ))
 }
 
+/// Trainable parameters (weights and biases) of a network with these layer widths,
+/// input side first (saturating: only compared with [`MAX_PARAMS`]).
+fn param_count(dims: &[usize]) -> usize {
+    dims.windows(2)
+        .map(|io| io[0].saturating_mul(io[1]).saturating_add(io[1]))
+        .fold(0, usize::saturating_add)
+}
+
+fn hidden_list(hidden: &[usize]) -> String {
+    let widths: Vec<String> = hidden.iter().map(ToString::to_string).collect();
+    format!("[{}]", widths.join(", "))
+}
+
+/// The limits of `[learn.mlp]` that do not depend on the domain: every hidden width, the
+/// number of hidden layers, the parameters behind the first hidden layer, the batch and
+/// its activations.
+fn check_mlp_shape(hidden: &[usize], batch: usize) -> Result<()> {
+    if hidden.len() > MAX_HIDDEN_LAYERS {
+        return Err(bad_input(format!(
+            "learn.mlp.hidden has {} layers, allowed: at most {MAX_HIDDEN_LAYERS}",
+            hidden.len()
+        )));
+    }
+    for (i, &h) in hidden.iter().enumerate() {
+        if !(1..=MAX_HIDDEN_WIDTH).contains(&h) {
+            return Err(out_of_range(
+                &format!("learn.mlp.hidden[{i}]"),
+                h,
+                &format!("1..={MAX_HIDDEN_WIDTH}"),
+            ));
+        }
+    }
+    let mut dims = hidden.to_vec();
+    dims.push(1);
+    let params = param_count(&dims);
+    if params > MAX_PARAMS {
+        return Err(bad_input(format!(
+            "learn.mlp.hidden = {} has {params} parameters after the input layer, allowed: at most {MAX_PARAMS} in all (weights and biases, the input layer included)",
+            hidden_list(hidden)
+        )));
+    }
+    if !(1..=MAX_BATCH).contains(&batch) {
+        return Err(out_of_range(
+            "learn.mlp.batch",
+            batch,
+            &format!("1..={MAX_BATCH}"),
+        ));
+    }
+    let units = hidden.iter().sum::<usize>() + 1;
+    if batch.saturating_mul(units) > MAX_BATCH_VALUES {
+        return Err(bad_input(format!(
+            "learn.mlp.batch = {batch} with learn.mlp.hidden = {} needs {} activations a batch (batch x (sum of hidden widths + 1)), allowed: at most {MAX_BATCH_VALUES}; lower learn.mlp.batch or the hidden widths",
+            hidden_list(hidden),
+            batch.saturating_mul(units)
+        )));
+    }
+    Ok(())
+}
+
+/// The limits of `[learn.mlp]` that depend on the network's input width (known once the
+/// domain is built): all parameters, and the rows of a batch.
+pub fn check_network_size(mlp: &MlpConfig, input_width: usize) -> Result<()> {
+    let mut dims = vec![input_width];
+    dims.extend_from_slice(&mlp.hidden);
+    dims.push(1);
+    let params = param_count(&dims);
+    if params > MAX_PARAMS {
+        return Err(bad_input(format!(
+            "learn.mlp.hidden = {} on this domain's input of {input_width} features has {params} parameters, allowed: at most {MAX_PARAMS} (weights and biases, the input layer included); lower the hidden widths (the first one above all) or set learn.fold_factors = true",
+            hidden_list(&mlp.hidden)
+        )));
+    }
+    let values = mlp.batch_size.saturating_mul(input_width);
+    if values > MAX_BATCH_VALUES {
+        return Err(bad_input(format!(
+            "learn.mlp.batch = {} on this domain's input of {input_width} features needs {values} values a batch (batch x input width), allowed: at most {MAX_BATCH_VALUES}; lower learn.mlp.batch",
+            mlp.batch_size
+        )));
+    }
+    Ok(())
+}
+
 impl LearnConfig {
     /// Parses and checks `[learn]` (absent: all defaults) against the experiment's row.
     pub fn from_table(table: Option<toml::Table>, row: &Row) -> Result<Self> {
@@ -192,6 +288,7 @@ impl LearnConfig {
         }
         let epsilon = EpsilonSchedule::new(e.start, e.end, e.decay_episodes).map_err(bad_input)?;
         let m = &raw.mlp;
+        check_mlp_shape(&m.hidden, m.batch)?;
         let mlp = MlpConfig {
             hidden: m.hidden.clone(),
             learning_rate: m.learning_rate,
@@ -228,9 +325,10 @@ impl LearnConfig {
                 "learn.history = true needs human.repeat_penalty > 0 (the penalty for information on consecutive steps)",
             ));
         }
-        let mut changes = raw.changes.clone();
-        changes.sort_by_key(|c| c.episode);
-        for (i, c) in changes.iter().enumerate() {
+        // Checked in the file's order, so an error names the entry as the file numbers it
+        // (`learn.changes[i]` is the i-th `[[learn.changes]]`, from 0), sorted after.
+        let mut first_at = std::collections::HashMap::new();
+        for (i, c) in raw.changes.iter().enumerate() {
             if c.episode == 0 || c.episode >= raw.episodes {
                 return Err(out_of_range(
                     &format!("learn.changes[{i}].episode"),
@@ -238,9 +336,9 @@ impl LearnConfig {
                     &format!("1..{} (within learn.episodes)", raw.episodes),
                 ));
             }
-            if i > 0 && changes[i - 1].episode == c.episode {
+            if let Some(j) = first_at.insert(c.episode, i) {
                 return Err(bad_input(format!(
-                    "learn.changes: two changes at episode {}",
+                    "learn.changes[{i}].episode = {} repeats learn.changes[{j}].episode, allowed: one change per episode",
                     c.episode
                 )));
             }
@@ -271,6 +369,8 @@ impl LearnConfig {
                 ));
             }
         }
+        let mut changes = raw.changes.clone();
+        changes.sort_by_key(|c| c.episode);
         Ok(Self {
             trials: raw.trials,
             episodes: raw.episodes,

@@ -260,8 +260,9 @@ fn check_threads(threads: Option<usize>) -> Result<()> {
     }
 }
 
-/// Ctrl-C stops new trials from starting; the finished ones are written out whole.
-fn install_ctrlc() {
+/// Ctrl-C stops new trials from starting (of `run` and `learn`); the finished ones are
+/// written out whole.
+pub(crate) fn install_ctrlc() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         let _ = ctrlc::set_handler(|| {

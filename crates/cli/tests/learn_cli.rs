@@ -1,5 +1,7 @@
 //! `infogive learn` end to end on a tiny config: outputs, the MCAP's training messages,
-//! determinism across thread counts, and bad `[learn]` keys exiting with code 2.
+//! determinism across thread counts, bad `[learn]` keys exiting with code 2 (networks too
+//! big for memory among them, preference changes named by their place in the file), and
+//! a failing trial keeping the finished trials' results.
 
 use std::path::Path;
 
@@ -134,5 +136,253 @@ fn bad_learn_keys_exit_with_code_2() {
             2,
             "{to:?} should be bad input"
         );
+    }
+}
+
+/// Runs the binary (a crash shows as an exit code, not as the test harness dying) with
+/// one thread, so trials run in order; returns the exit code and stderr.
+fn run_bin(cfg: &Path, out: &Path) -> (i32, String) {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_infogive"))
+        .args([
+            "learn",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(["--threads", "1"])
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// A tiny zones config: 2 objects, 2 zones, `trials` trials of 3 episodes; `zones_extra`
+/// goes into `[zones]`, `planner` is `[planner]`.
+fn zones(seed: u64, trials: usize, zones_extra: &str, planner: &str) -> String {
+    format!(
+        r#"
+name = "learn-zones-tiny"
+seed = {seed}
+step_cap = 200
+
+[domain]
+kind = "zones"
+
+[zones]
+n_zones = 2
+n_objects = 2
+{zones_extra}
+
+[human]
+weights = [10.0, 1.0]
+
+[planner]
+{planner}
+
+[log]
+beliefs = false
+
+[learn]
+trials = {trials}
+episodes = 3
+train_steps = 2
+epsilon = {{ start = 1.0, end = 0.01, decay_episodes = 2 }}
+mlp = {{ hidden = [8], batch = 10 }}
+"#
+    )
+}
+
+fn trials_in(dir: &Path) -> Vec<String> {
+    let csv = std::fs::read_to_string(dir.join("curves.csv")).unwrap();
+    let mut t: Vec<String> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().to_string())
+        .collect();
+    t.dedup();
+    t
+}
+
+fn assert_whole_outputs(dir: &Path) {
+    for f in [
+        "curves.csv",
+        "curves.svg",
+        "curves.png",
+        "by_type.csv",
+        "by_type.svg",
+        "by_type.png",
+        "summary.json",
+        "log.mcap",
+    ] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+    for e in std::fs::read_dir(dir).unwrap() {
+        let name = e.unwrap().file_name().into_string().unwrap();
+        assert!(!name.contains(".tmp"), "temporary {name} left behind");
+    }
+    mcap::MessageStream::new(&std::fs::read(dir.join("log.mcap")).unwrap())
+        .unwrap()
+        .for_each(|m| drop(m.unwrap()));
+}
+
+#[test]
+fn a_failing_trial_keeps_the_finished_trials_and_exits_with_its_code() {
+    let tmp = tempfile::tempdir().unwrap();
+    // Exact search with a node limit: trial 0 fits, trial 1 exceeds it in episode 2 (a
+    // failure, exit code 1).
+    let cfg = tmp.path().join("exact.toml");
+    std::fs::write(&cfg, zones(3, 2, "", "mode = \"exact\"\nmax_nodes = 20")).unwrap();
+    let out = tmp.path().join("exact");
+    let (code, err) = run_bin(&cfg, &out);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("trial 1") && err.contains("max_nodes"),
+        "{err}"
+    );
+    assert_whole_outputs(&out);
+    assert_eq!(trials_in(&out), ["0"]);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["trials"], 1);
+    assert_eq!(s["trials_asked"], 2);
+    assert_eq!(s["cancelled"], false);
+    assert!(s["failure"].as_str().unwrap().contains("max_nodes"), "{s}");
+
+    // One placement try: the worlds of trial 2 cannot be placed (bad input, exit code 2);
+    // trials 0 and 1 are kept.
+    let cfg = tmp.path().join("placement.toml");
+    std::fs::write(
+        &cfg,
+        zones(
+            7,
+            3,
+            "placement_tries = 1",
+            "mode = \"pruned\"\nbeam_width = 4",
+        ),
+    )
+    .unwrap();
+    let out = tmp.path().join("placement");
+    let (code, err) = run_bin(&cfg, &out);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("placement"), "{err}");
+    assert_whole_outputs(&out);
+    assert_eq!(trials_in(&out), ["0", "1"]);
+}
+
+#[test]
+fn a_run_failing_before_any_trial_finishes_leaves_the_folder_as_it_was() {
+    let tmp = tempfile::tempdir().unwrap();
+    let good = tmp.path().join("good.toml");
+    std::fs::write(&good, zones(3, 2, "", "mode = \"pruned\"\nbeam_width = 4")).unwrap();
+    let out = tmp.path().join("out");
+    assert_eq!(run_bin(&good, &out).0, 0);
+    let before: Vec<(std::ffi::OsString, Vec<u8>)> = {
+        let mut v: Vec<_> = std::fs::read_dir(&out)
+            .unwrap()
+            .map(|e| {
+                let e = e.unwrap();
+                (e.file_name(), std::fs::read(e.path()).unwrap())
+            })
+            .collect();
+        v.sort();
+        v
+    };
+    assert_eq!(before.len(), 8);
+    // Every trial fails in its first episode.
+    let bad = tmp.path().join("bad.toml");
+    std::fs::write(&bad, zones(3, 2, "", "mode = \"exact\"\nmax_nodes = 5")).unwrap();
+    let (code, err) = run_bin(&bad, &out);
+    assert_eq!(code, 1, "{err}");
+    let mut after: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            (e.file_name(), std::fs::read(e.path()).unwrap())
+        })
+        .collect();
+    after.sort();
+    assert!(before == after, "the earlier results were changed");
+}
+
+#[test]
+fn networks_too_big_for_memory_are_bad_input() {
+    let tmp = tempfile::tempdir().unwrap();
+    // One episode of one step, without the preference change.
+    let small = TINY
+        .split("[[learn.changes]]")
+        .next()
+        .unwrap()
+        .replace("episodes = 6", "episodes = 1")
+        .replace("step_cap = 400", "step_cap = 1");
+    let cases = [
+        // Each width inside the old range 1..=1048576 (an 8 TiB allocation, then an abort).
+        (
+            "hidden = [1048576, 1048576], batch = 16",
+            "",
+            "learn.mlp.hidden[0] = 1048576 is out of range, allowed: 1..=4096",
+        ),
+        (
+            "hidden = [4096, 4096], batch = 16",
+            "",
+            "parameters after the input layer, allowed: at most 4194304",
+        ),
+        (
+            "hidden = [16, 8], batch = 1000000",
+            "",
+            "learn.mlp.batch = 1000000 is out of range, allowed: 1..=65536",
+        ),
+        (
+            "hidden = [4096], batch = 4096",
+            "",
+            "learn.mlp.batch = 4096 with learn.mlp.hidden = [4096] needs",
+        ),
+        // The input layer: a 16 × 16 grid has 1280 belief entries.
+        (
+            "hidden = [4096], batch = 16",
+            "n = 16",
+            "on this domain's input of 1280 features has 5251073 parameters, allowed: at most 4194304",
+        ),
+    ];
+    for (i, (mlp, grid, message)) in cases.iter().enumerate() {
+        let mut text = small.replace("hidden = [16, 8], batch = 16", mlp);
+        if !grid.is_empty() {
+            text = text.replace("n = 2", grid);
+        }
+        let cfg = tmp.path().join(format!("big{i}.toml"));
+        std::fs::write(&cfg, text).unwrap();
+        let (code, err) = run_bin(&cfg, &tmp.path().join(format!("out{i}")));
+        assert_eq!(code, 2, "{mlp}: {err}");
+        assert!(err.contains(message), "{mlp}: {err}");
+    }
+}
+
+#[test]
+fn preference_change_errors_name_the_entry_by_its_place_in_the_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let second = "\n[[learn.changes]]\nepisode = 2\nweights = [1.0]\nepsilon = 0.5\n";
+    let cases = [
+        // The second entry (an earlier episode than the first) has too few weights.
+        (second.to_string(), "learn.changes[1].weights has 1 entries"),
+        (
+            second
+                .replace("weights = [1.0]", "weights = [1.0, 1.0, 1.0, 1.0, 0.0]")
+                .replace("epsilon = 0.5", "epsilon = 2.0"),
+            "learn.changes[1].epsilon = 2 is out of range",
+        ),
+        (
+            second
+                .replace("weights = [1.0]", "weights = [1.0, 1.0, 1.0, 1.0, 0.0]")
+                .replace("episode = 2", "episode = 4"),
+            "learn.changes[1].episode = 4 repeats learn.changes[0].episode",
+        ),
+    ];
+    for (i, (extra, message)) in cases.iter().enumerate() {
+        let cfg = tmp.path().join(format!("chg{i}.toml"));
+        std::fs::write(&cfg, format!("{TINY}{extra}")).unwrap();
+        let (code, err) = run_bin(&cfg, &tmp.path().join(format!("out{i}")));
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains(message), "{message}: {err}");
     }
 }
