@@ -621,6 +621,9 @@ fn write_outputs(
     // log.mcap (written to log.mcap.tmp, renamed on `finish`).
     if exp.log.mcap {
         keep(write_log(trials, &dir.join("log.mcap")));
+    } else {
+        // An earlier run's log would pose as this run's.
+        keep(crate::experiment::remove_stale(&dir.join("log.mcap")));
     }
     match first_error {
         Some(e) => Err(e),
