@@ -103,3 +103,228 @@ fn malformed_problems_exit_2_and_say_what_and_where() {
     }
     assert_eq!(cli(&["plan", "/nonexistent/problem.json"]), 2);
 }
+
+/// `plan_command` on `problem` (a path, or written to a file first) and `--out`; the error's
+/// message and exit code, or `None` on success.
+fn plan_err(problem: &std::path::Path, out: Option<&std::path::Path>) -> Option<(String, i32)> {
+    infogive_cli::plan_cmd::plan_command(problem, out)
+        .err()
+        .map(|e| (format!("{e:#}"), infogive_cli::error::exit_code(&e)))
+}
+
+fn names_in(dir: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn plan_out_must_be_a_regular_file_or_a_new_name_in_an_existing_directory() {
+    use std::os::unix::fs::FileTypeExt;
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let p = dir.join("p.json");
+    std::fs::write(&p, problem().to_string()).unwrap();
+    // A directory: exit 2, named, nothing left beside it.
+    let sub = dir.join("adir");
+    std::fs::create_dir(&sub).unwrap();
+    let (msg, code) = plan_err(&p, Some(&sub)).unwrap();
+    assert_eq!(code, 2, "{msg}");
+    assert!(msg.contains("adir") && msg.contains("directory"), "{msg}");
+    assert!(sub.is_dir());
+    assert_eq!(names_in(dir), ["adir", "p.json"]);
+    // A special file (a socket here; /dev/full in the review) is not replaced.
+    let sock = dir.join("sock");
+    let _listener = std::os::unix::net::UnixListener::bind(&sock).unwrap();
+    let (msg, code) = plan_err(&p, Some(&sock)).unwrap();
+    assert_eq!(code, 2, "{msg}");
+    assert!(msg.contains("not a regular file"), "{msg}");
+    assert!(
+        std::fs::symlink_metadata(&sock)
+            .unwrap()
+            .file_type()
+            .is_socket()
+    );
+    // A missing parent directory.
+    let (msg, code) = plan_err(&p, Some(&dir.join("nodir/x.json"))).unwrap();
+    assert_eq!(code, 2, "{msg}");
+    assert!(
+        msg.contains("nodir") && msg.contains("does not exist"),
+        "{msg}"
+    );
+    // The problem file itself.
+    let (msg, code) = plan_err(&p, Some(&p)).unwrap();
+    assert_eq!(code, 2, "{msg}");
+    assert!(msg.contains("problem file"), "{msg}");
+    assert_eq!(std::fs::read_to_string(&p).unwrap(), problem().to_string());
+    // Checked before the problem is even read: a bad --out wins over a bad problem.
+    let (msg, code) = plan_err(&dir.join("nope.json"), Some(&sub)).unwrap();
+    assert_eq!(code, 2);
+    assert!(msg.starts_with("--out"), "{msg}");
+    assert_eq!(
+        cli(&["plan", p.to_str().unwrap(), "--out", sub.to_str().unwrap()]),
+        2
+    );
+    // A regular file is replaced whole, keeps its permissions, and no temporary stays.
+    use std::os::unix::fs::PermissionsExt;
+    let out = dir.join("plan.json");
+    std::fs::write(&out, "old").unwrap();
+    std::fs::set_permissions(&out, std::fs::Permissions::from_mode(0o640)).unwrap();
+    assert_eq!(plan_err(&p, Some(&out)), None);
+    let plan: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert!(plan["planned_score"].is_number());
+    let mode = std::fs::metadata(&out).unwrap().permissions().mode() & 0o777;
+    assert_eq!(mode, 0o640);
+    assert_eq!(names_in(dir), ["adir", "p.json", "plan.json", "sock"]);
+}
+
+#[test]
+fn unreadable_problems_exit_2_with_the_reason() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let (msg, code) = plan_err(&dir.join("nope.json"), None).unwrap();
+    assert_eq!(code, 2);
+    assert!(
+        msg.contains("nope.json") && msg.contains("os error 2"),
+        "{msg}"
+    );
+    let (msg, code) = plan_err(dir, None).unwrap();
+    assert_eq!(code, 2);
+    assert!(msg.contains("is a directory"), "{msg}");
+    let bin = dir.join("bin.json");
+    std::fs::write(&bin, b"\xff\xfe{}").unwrap();
+    let (msg, code) = plan_err(&bin, None).unwrap();
+    assert_eq!(code, 2);
+    assert!(
+        msg.contains("bin.json") && msg.contains("not valid UTF-8"),
+        "{msg}"
+    );
+    assert_eq!(cli(&["plan", bin.to_str().unwrap()]), 2);
+    // What `plan -` reads from stdin: a directory (`plan - < dir`) and invalid UTF-8.
+    use infogive_cli::plan_cmd::read_problem_from;
+    let err = read_problem_from(std::fs::File::open(dir).unwrap(), "stdin").unwrap_err();
+    assert_eq!(infogive_cli::error::exit_code(&err), 2);
+    assert!(format!("{err:#}").contains("os error 21"), "{err:#}");
+    let err = read_problem_from(&b"\xff{}"[..], "stdin").unwrap_err();
+    assert_eq!(infogive_cli::error::exit_code(&err), 2);
+    assert!(format!("{err:#}").contains("not valid UTF-8"), "{err:#}");
+}
+
+/// Solves `p`; on an error, its exit code must be 2 and its message must name `what`.
+fn expect_bad(p: &Value, what: &str) {
+    match infogive_cli::problem::solve_json(&p.to_string()) {
+        Ok(plan) => panic!("{what}: planned {:?}", plan.planned_score),
+        Err(err) => {
+            assert_eq!(infogive_cli::error::exit_code(&err), 2, "{err:#}");
+            assert!(
+                format!("{err:#}").contains(what),
+                "{err:#} does not name {what}"
+            );
+        }
+    }
+}
+
+#[test]
+fn beam_width_and_max_nodes_are_bounded() {
+    for (mode, key, value, what) in [
+        (
+            "pruned",
+            "beam_width",
+            json!(1_000_000_000u64),
+            "allowed: 1..=100000",
+        ),
+        (
+            "pruned",
+            "beam_width",
+            json!(100_001),
+            "beam_width = 100001",
+        ),
+        ("pruned", "beam_width", json!(0), "beam_width = 0"),
+        (
+            "exact",
+            "max_nodes",
+            json!(1_000_000_000_000u64),
+            "max_nodes = 1000000000000",
+        ),
+        ("exact", "max_nodes", json!(0), "max_nodes = 0"),
+    ] {
+        let mut p = problem();
+        p["mode"] = json!(mode);
+        p[key] = value;
+        expect_bad(&p, what);
+    }
+    let mut p = problem();
+    p["mode"] = json!("pruned");
+    p["beam_width"] = json!(100_000);
+    assert!(infogive_cli::problem::solve_json(&p.to_string()).is_ok());
+}
+
+#[test]
+fn the_search_memory_is_bounded_by_the_problem_size() {
+    // 700 informations and one timestep: cheap to plan, but a beam of 100000 nodes with 701
+    // candidate edges each would not fit the 4 GiB estimate.
+    let mut p = problem();
+    p["agent_belief_trajectory"] = json!([[[0.0, 0.0, 0.5, 0.5]]]);
+    p["info_space"] = json!(vec![json!({"factor": 0, "values": [0]}); 700]);
+    p["mode"] = json!("pruned");
+    p["beam_width"] = json!(100_000);
+    expect_bad(
+        &p,
+        "beam_width = 100000 is out of range for this problem, allowed: 1..=",
+    );
+    p["mode"] = json!("exact");
+    p["max_nodes"] = json!(1_000_000);
+    expect_bad(&p, "max_nodes = 1000000 is out of range for this problem");
+    // Without max_nodes the default is lowered to fit, and this small search succeeds.
+    p.as_object_mut().unwrap().remove("max_nodes");
+    assert!(infogive_cli::problem::solve_json(&p.to_string()).is_ok());
+    // The informations' value masks: 16385 informations on a factor of 16384 values.
+    let n = 16_384;
+    let mut p = problem();
+    p["weights"] = json!([vec![1.0; n]]);
+    p["start_belief"] = json!([vec![1.0 / n as f64; n]]);
+    let mut one = vec![0.0; n];
+    one[0] = 1.0;
+    p["agent_belief_trajectory"] = json!([[one]]);
+    p["info_space"] = json!(vec![json!({"factor": 0, "values": [0]}); n + 1]);
+    expect_bad(&p, "info_space: 16385 informations need 268451840 bytes");
+}
+
+#[test]
+fn scores_and_weights_too_large_for_a_finite_total_exit_2() {
+    for (field, value) in [
+        ("null", 1e308),
+        ("null", -1e101),
+        ("threshold", 1e101),
+        ("below_threshold", -1e308),
+        ("repeat_penalty", 1e200),
+    ] {
+        let mut p = problem();
+        p["score"][field] = json!(value);
+        expect_bad(&p, &format!("score.{field}"));
+    }
+    let mut p = problem();
+    p["weights"] = json!([[1e308, 1e308, 1e308, 1e308]]);
+    expect_bad(
+        &p,
+        "weights: factor 0, value 0 is 1e308, allowed: a finite number in [0, 1e100]",
+    );
+    // Each within 1e100, but their product is not: with f = square the total would be inf.
+    let mut p = problem();
+    p["score"]["f"] = json!("square");
+    p["weights"] = json!([[1e100, 1e100, 1e100, 1e100]]);
+    p["factor_weights"] = json!([1e100]);
+    expect_bad(&p, "weights × factor_weights: factor 0, value 0");
+    // At the bounds the plan's total is finite, and is written as a number.
+    let mut p = problem();
+    p["score"] = json!({"f": "square", "null": 1e100, "below_threshold": -1e100});
+    p["weights"] = json!([[1e100, 1e100, 1e100, 1e100]]);
+    let plan = infogive_cli::problem::solve_json(&p.to_string()).unwrap();
+    assert!(plan.planned_score.is_finite());
+    let text = serde_json::to_string(&plan).unwrap();
+    let back: Value = serde_json::from_str(&text).unwrap();
+    assert!(back["planned_score"].is_number(), "{text}");
+}

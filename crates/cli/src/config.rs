@@ -16,7 +16,8 @@ pub const MAX_TRIALS: usize = 100_000;
 /// The largest step cap.
 pub const MAX_STEP_CAP: usize = 1_000_000;
 /// The most candidate edges a layer may hold: nodes kept (the beam, or exact mode's node
-/// limit) × (informations + null). About 70 bytes each, so 2.4 GB at this bound.
+/// limit) × (informations + null). About 70 bytes each in pruned mode (2.4 GB at this
+/// bound) and up to 240 in exact mode, whose node limit is a ceiling rarely reached.
 pub const MAX_LAYER_CANDIDATES: usize = 1 << 25;
 /// The longest experiment name; names are folder names under `results/`.
 pub const MAX_NAME_LEN: usize = 100;

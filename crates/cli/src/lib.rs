@@ -13,6 +13,7 @@ pub mod fig2;
 pub mod learn_cmd;
 pub mod learn_config;
 pub mod mcap_log;
+pub mod plan_cmd;
 pub mod problem;
 pub mod records;
 pub mod scene;
@@ -228,23 +229,7 @@ pub fn run(cli: Cli) -> Result<()> {
             check_threads(threads)?;
             learn_cmd::run_learn(&config, out, threads)
         }
-        Command::Plan { problem, out } => {
-            let text = if problem.as_os_str() == "-" {
-                std::io::read_to_string(std::io::stdin())
-                    .context("reading the problem from stdin")?
-            } else {
-                std::fs::read_to_string(&problem)
-                    .with_context(|| format!("reading {}", problem.display()))
-                    .map_err(error::bad_input)?
-            };
-            let plan = problem::solve_json(&text)?;
-            let json = serde_json::to_string_pretty(&plan)? + "\n";
-            match out {
-                Some(path) => write_atomically(&path, json.as_bytes())?,
-                None => std::io::stdout().write_all(json.as_bytes())?,
-            }
-            Ok(())
-        }
+        Command::Plan { problem, out } => plan_cmd::plan_command(&problem, out.as_deref()),
     }
 }
 
@@ -278,9 +263,15 @@ pub fn write_atomically(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
         "{}.tmp",
         path.extension().and_then(|e| e.to_str()).unwrap_or("")
     ));
-    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))?;
-    Ok(())
+    let written = std::fs::write(&tmp, bytes)
+        .with_context(|| format!("writing {}", tmp.display()))
+        .and_then(|()| {
+            std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))
+        });
+    if written.is_err() {
+        std::fs::remove_file(&tmp).ok();
+    }
+    written
 }
 
 /// The temporary sibling a plot is drawn into: `<stem>.tmp.<ext>`, so that plotters picks

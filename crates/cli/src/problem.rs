@@ -8,6 +8,28 @@ use infogive_core::planner::{InfoPlanner, PlanMode, PlanProblem, PlanStats};
 use infogive_core::prelude::*;
 use serde::{Deserialize, Serialize};
 
+/// The largest problem file (or stdin) `infogive plan` reads: 1 GiB.
+pub const MAX_PROBLEM_BYTES: u64 = 1 << 30;
+/// The widest beam (`beam_width`), the same bound as `[planner] beam_width` in configs.
+pub const MAX_BEAM_WIDTH: usize = 100_000;
+/// The largest node limit (`max_nodes`) in exact mode; the memory budget usually binds first.
+pub const MAX_MAX_NODES: usize = 10_000_000;
+/// The planner's estimated working memory may not exceed this: 4 GiB.
+pub const MEMORY_BUDGET_BYTES: u64 = 4 << 30;
+/// The largest magnitude of a score parameter (`threshold`, `below_threshold`, `null`,
+/// `repeat_penalty`) and of a value's weight times its factor's weight. With at most
+/// [`MAX_PROBLEM_BYTES`] of input (so fewer than 2^30 factors and timesteps), no gain, its
+/// square or a plan's total can overflow to infinity.
+pub const MAX_MAGNITUDE: f64 = infogive_core::score::MAX_SCORE_MAGNITUDE;
+/// The value masks of the information space (one byte per information per value of its
+/// factor) may take at most this: 256 MiB.
+pub const MAX_INFO_MASK_BYTES: u64 = 1 << 28;
+/// Estimated bytes of one candidate edge in pruned mode (measured: about 50).
+const CANDIDATE_BYTES_PRUNED: u64 = 64;
+/// Estimated bytes of one candidate edge in exact mode, where every candidate of a layer is
+/// hashed and kept until the layer is merged (measured: about 240).
+const CANDIDATE_BYTES_EXACT: u64 = 256;
+
 /// An information as JSON: `{"factor", "values", "text"}`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -128,6 +150,7 @@ pub fn solve_json(text: &str) -> Result<PlanJson> {
     let p: ProblemJson =
         serde_json::from_str(text).map_err(|e| bad_input(format!("problem JSON: {e}")))?;
     let start = FactoredBelief::from_factors(&p.start_belief, "start_belief").map_err(bad_input)?;
+    check_weight_scale(&p)?;
     let weights = Weights::new(&p.weights, p.factor_weights.as_deref()).map_err(bad_input)?;
     weights
         .check_layout(start.layout(), "start_belief")
@@ -143,6 +166,16 @@ pub fn solve_json(text: &str) -> Result<PlanJson> {
         })
         .collect::<Result<Vec<_>, CoreError>>()
         .map_err(bad_input)?;
+    let shape = Shape::of(&p, start.layout());
+    if shape.mask_bytes > MAX_INFO_MASK_BYTES {
+        return Err(bad_input(format!(
+            "info_space: {} informations need {} bytes of value masks (one byte per value of \
+             each information's factor), allowed: at most {MAX_INFO_MASK_BYTES} (256 MiB)",
+            p.info_space.len(),
+            shape.mask_bytes
+        )));
+    }
+    let (mode, lowered_default) = plan_mode(&p, &shape)?;
     let infos = InfoSpace::new(
         p.info_space
             .iter()
@@ -152,20 +185,8 @@ pub fn solve_json(text: &str) -> Result<PlanJson> {
     )
     .map_err(bad_input)?;
     let forward = SymmetricNoise::new(p.forward_epsilon).map_err(bad_input)?;
+    check_score(&p.score)?;
     let score = EntropyScore::new(weights, p.score.params()).map_err(bad_input)?;
-    let mode = match p.mode.as_str() {
-        "exact" => PlanMode::Exact {
-            max_nodes: p.max_nodes.unwrap_or(PlanMode::DEFAULT_MAX_NODES),
-        },
-        "pruned" => PlanMode::Pruned {
-            beam_width: p.beam_width.unwrap_or(PlanMode::DEFAULT_BEAM_WIDTH),
-        },
-        other => {
-            return Err(bad_input(format!(
-                "mode = {other:?} is not allowed, allowed: \"exact\" or \"pruned\""
-            )));
-        }
-    };
     let problem = PlanProblem {
         forward: &forward,
         score: &score,
@@ -176,11 +197,24 @@ pub fn solve_json(text: &str) -> Result<PlanJson> {
     };
     let plan = InfoPlanner::new(mode)
         .plan(&problem)
-        .map_err(|e| match e {
-            CoreError::NodeLimit { .. } => anyhow::Error::new(e),
-            other => bad_input(other),
+        .map_err(|e| match (e, lowered_default) {
+            (e @ CoreError::NodeLimit { .. }, Some(cap)) => anyhow::Error::new(e).context(format!(
+                "max_nodes was not given and defaulted to {cap}, not {}, to keep this \
+                 problem's search within {} GiB",
+                PlanMode::DEFAULT_MAX_NODES,
+                MEMORY_BUDGET_BYTES >> 30
+            )),
+            (e @ CoreError::NodeLimit { .. }, None) => anyhow::Error::new(e),
+            (other, _) => bad_input(other),
         })
         .context("planning")?;
+    if !plan.score.is_finite() {
+        return Err(bad_input(format!(
+            "the plan's total score is {}: the problem's weights or score parameters are too \
+             large, allowed: magnitudes at most {MAX_MAGNITUDE:e}",
+            plan.score
+        )));
+    }
     Ok(PlanJson {
         planned_info: plan
             .infos
@@ -190,4 +224,206 @@ pub fn solve_json(text: &str) -> Result<PlanJson> {
         planned_score: plan.score,
         stats: plan.stats,
     })
+}
+
+/// A number for a message: plain when short, in exponent form when huge or tiny.
+fn num(x: f64) -> String {
+    if x != 0.0 && !(1e-6..1e16).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
+/// Score parameters of magnitude above [`MAX_MAGNITUDE`] are bad input (they could make a
+/// plan's total infinite).
+fn check_score(s: &ScoreJson) -> Result<()> {
+    for (name, x) in [
+        ("score.threshold", s.threshold),
+        ("score.below_threshold", s.below_threshold),
+        ("score.null", s.null),
+        ("score.repeat_penalty", s.repeat_penalty),
+    ] {
+        if !(-MAX_MAGNITUDE..=MAX_MAGNITUDE).contains(&x) {
+            return Err(bad_input(format!(
+                "{name} = {} is out of range, allowed: a finite number in [-{MAX_MAGNITUDE:e}, \
+                 {MAX_MAGNITUDE:e}]",
+                num(x)
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Every weight, and every weight times its factor's weight, at most [`MAX_MAGNITUDE`]
+/// ([`Weights::new`] then checks shapes and signs).
+fn check_weight_scale(p: &ProblemJson) -> Result<()> {
+    let allowed = format!("a finite number in [0, {MAX_MAGNITUDE:e}]");
+    let in_range = |x: f64| (0.0..=MAX_MAGNITUDE).contains(&x);
+    if let Some((k, &v)) = p
+        .factor_weights
+        .iter()
+        .flatten()
+        .enumerate()
+        .find(|(_, v)| !in_range(**v))
+    {
+        return Err(bad_input(format!(
+            "factor_weights: factor {k} is {}, allowed: {allowed}",
+            num(v)
+        )));
+    }
+    for (k, row) in p.weights.iter().enumerate() {
+        let v = p
+            .factor_weights
+            .as_ref()
+            .and_then(|f| f.get(k).copied())
+            .unwrap_or(1.0);
+        for (x, &w) in row.iter().enumerate() {
+            if !in_range(w) {
+                return Err(bad_input(format!(
+                    "weights: factor {k}, value {x} is {}, allowed: {allowed}",
+                    num(w)
+                )));
+            }
+            if !in_range(w * v) {
+                return Err(bad_input(format!(
+                    "weights × factor_weights: factor {k}, value {x}: {} × {} = {}, allowed: \
+                     at most {MAX_MAGNITUDE:e} (a value's weight times its factor's weight)",
+                    num(w),
+                    num(v),
+                    num(w * v)
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The sizes the planner's memory grows with.
+struct Shape {
+    /// Values of a belief, all factors together.
+    width: u64,
+    /// Factors.
+    factors: u64,
+    /// Planned timesteps.
+    steps: u64,
+    /// Informations, null included: the candidate edges of a node.
+    edges: u64,
+    /// Bytes of the information space's value masks.
+    mask_bytes: u64,
+}
+
+impl Shape {
+    fn of(p: &ProblemJson, layout: &Layout) -> Self {
+        let mask_bytes = p
+            .info_space
+            .iter()
+            .filter(|i| i.factor < layout.num_factors())
+            .map(|i| layout.size(i.factor) as u64)
+            .fold(0u64, u64::saturating_add);
+        Self {
+            width: layout.len() as u64,
+            factors: layout.num_factors() as u64,
+            steps: p.agent_belief_trajectory.len() as u64,
+            edges: p.info_space.len() as u64 + 1,
+            mask_bytes,
+        }
+    }
+
+    /// Estimated bytes per node a layer may hold (per beam slot, or per node of exact mode's
+    /// limit): the node's belief and factor entropies in two layers, its back-pointer in
+    /// every layer, bookkeeping, and its candidate edges.
+    fn slot_bytes(&self, exact: bool) -> u64 {
+        let per_edge = if exact {
+            CANDIDATE_BYTES_EXACT
+        } else {
+            CANDIDATE_BYTES_PRUNED
+        };
+        [
+            64,
+            self.width.saturating_mul(16),
+            self.factors.saturating_mul(16),
+            self.steps.saturating_mul(8),
+            self.edges.saturating_mul(per_edge),
+        ]
+        .into_iter()
+        .fold(0u64, u64::saturating_add)
+    }
+
+    /// The most nodes per layer whose estimated memory fits [`MEMORY_BUDGET_BYTES`].
+    fn node_cap(&self, exact: bool) -> usize {
+        let budget = MEMORY_BUDGET_BYTES.saturating_sub(self.mask_bytes);
+        usize::try_from(budget / self.slot_bytes(exact)).unwrap_or(usize::MAX)
+    }
+
+    /// Why the limit is what it is, for messages.
+    fn why(&self, exact: bool) -> String {
+        format!(
+            "the search's estimated memory, about {} bytes per node for {} belief values, {} \
+             informations and {} timesteps, must stay within {} GiB",
+            self.slot_bytes(exact),
+            self.width,
+            self.edges - 1,
+            self.steps,
+            MEMORY_BUDGET_BYTES >> 30
+        )
+    }
+}
+
+/// The search mode with its limit checked; the second value is set when exact mode's default
+/// limit had to be lowered to fit the memory budget.
+fn plan_mode(p: &ProblemJson, shape: &Shape) -> Result<(PlanMode, Option<usize>)> {
+    let (exact, key, hard_max) = match p.mode.as_str() {
+        "exact" => (true, "max_nodes", MAX_MAX_NODES),
+        "pruned" => (false, "beam_width", MAX_BEAM_WIDTH),
+        other => {
+            return Err(bad_input(format!(
+                "mode = {other:?} is not allowed, allowed: \"exact\" or \"pruned\""
+            )));
+        }
+    };
+    let cap = shape.node_cap(exact).min(hard_max);
+    if cap == 0 {
+        return Err(bad_input(format!(
+            "the problem is too large to plan: not even {key} = 1 fits ({})",
+            shape.why(exact)
+        )));
+    }
+    let given = if exact { p.max_nodes } else { p.beam_width };
+    let (limit, lowered) = match given {
+        Some(n) if n == 0 || n > hard_max => {
+            return Err(bad_input(format!(
+                "{key} = {n} is out of range, allowed: 1..={cap}{}",
+                if cap < hard_max {
+                    format!(" for this problem ({})", shape.why(exact))
+                } else {
+                    String::new()
+                }
+            )));
+        }
+        Some(n) if n > cap => {
+            return Err(bad_input(format!(
+                "{key} = {n} is out of range for this problem, allowed: 1..={cap} ({})",
+                shape.why(exact)
+            )));
+        }
+        Some(n) => (n, None),
+        None if exact && PlanMode::DEFAULT_MAX_NODES > cap => (cap, Some(cap)),
+        None if exact => (PlanMode::DEFAULT_MAX_NODES, None),
+        None if PlanMode::DEFAULT_BEAM_WIDTH > cap => {
+            return Err(bad_input(format!(
+                "beam_width (default {}) is out of range for this problem, allowed: 1..={cap} \
+                 ({}); set a smaller beam_width",
+                PlanMode::DEFAULT_BEAM_WIDTH,
+                shape.why(exact)
+            )));
+        }
+        None => (PlanMode::DEFAULT_BEAM_WIDTH, None),
+    };
+    let mode = if exact {
+        PlanMode::Exact { max_nodes: limit }
+    } else {
+        PlanMode::Pruned { beam_width: limit }
+    };
+    Ok((mode, lowered))
 }

@@ -46,6 +46,15 @@ impl Weights {
                 }
                 for (k, &w) in f.iter().enumerate() {
                     check_weight("factor_weights", k, 0, w)?;
+                    // A factor's entropy is weighted by both, so their product is bounded too.
+                    let heaviest = per_value[k].iter().fold(0.0f64, |a, &b| a.max(b));
+                    if heaviest * w > crate::score::MAX_SCORE_MAGNITUDE {
+                        return Err(CoreError::OutOfRange {
+                            name: format!("factor_weights[{k}] × weights of factor {k}"),
+                            found: format!("{:e}", heaviest * w),
+                            allowed: "at most 1e100".into(),
+                        });
+                    }
                 }
                 f.to_vec()
             }
