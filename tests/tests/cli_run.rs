@@ -191,7 +191,7 @@ fn the_same_seed_gives_the_same_results_with_1_and_2_threads() {
 #[test]
 fn bad_configs_exit_with_code_2_name_the_key_and_write_nothing() {
     let tmp = tempfile::tempdir().unwrap();
-    let cases: [(&str, &str, &str); 15] = [
+    let cases: [(&str, &str, &str); 16] = [
         (
             "unknown key",
             "[human]\nweights = [1.0, 1.0, 1.0, 1.0, 1.0]\ncolour = 3\n",
@@ -261,6 +261,11 @@ fn bad_configs_exit_with_code_2_name_the_key_and_write_nothing() {
             "a beam too wide for memory",
             "[human]\nweights = [1.0, 1.0, 1.0, 1.0, 1.0]\n[gridworld]\nn = 20\nm = 1\n[planner]\nbeam_width = 20000\n",
             "planner.beam_width = 20000",
+        ),
+        (
+            "a mistyped [learn] key",
+            "[human]\nweights = [1.0, 1.0, 1.0, 1.0, 1.0]\n[learn]\nepisodez = 3\n",
+            "episodez",
         ),
         (
             "zones cones that miss the tables",

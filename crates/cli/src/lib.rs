@@ -170,8 +170,15 @@ pub fn run(cli: Cli) -> Result<()> {
             if let Some(s) = seed {
                 raw.seed = s;
             }
+            let learn = raw.learn.clone();
             let exp = config::Experiment::from_raw(raw, &stem)
                 .with_context(|| format!("in {}", config.display()))?;
+            if learn.is_some() {
+                // `run` does not learn, but a `[learn]` table in its config is checked as
+                // `learn` would check it, so that a mistyped key is not silently ignored.
+                learn_config::LearnConfig::from_table(learn, &exp.rows[0])
+                    .with_context(|| format!("in {}", config.display()))?;
+            }
             check_threads(threads)?;
             let dir = out.unwrap_or_else(|| PathBuf::from("results").join(&exp.name));
             install_ctrlc();
