@@ -8,37 +8,6 @@ use common::*;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
-const GRID_SHORT_WINDOW: &str = r#"
-name = "grid-window"
-seed = 11
-trials = 3
-step_cap = 300
-
-[domain]
-kind = "gridworld"
-
-[gridworld]
-n = 3
-m = 2
-
-[human]
-weights = [100.0, 10.0, 1.0, 1.0, 0.0]
-f = "square"
-forward_epsilon = 0.02
-repeat_penalty = 2.0
-
-[planner]
-horizon = 2
-
-[log]
-beliefs = true
-
-[[rows]]
-f = "identity"
-[[rows]]
-f = "log"
-"#;
-
 const ZONES_SHORT_WINDOW: &str = r#"
 name = "zones-window"
 seed = 4
@@ -150,7 +119,9 @@ fn run_cli(command: &str, config: &str, dir: &Path) -> std::path::PathBuf {
 #[test]
 fn grid_run_messages_validate_including_horizon_plans() {
     let tmp = tempfile::tempdir().unwrap();
-    let (counts, reasons) = validate_log(&run_cli("run", GRID_SHORT_WINDOW, tmp.path()));
+    // The small grid of the other tests, with an information window of two steps.
+    let config = SMALL_GRID.replace("[log]", "[planner]\nhorizon = 2\n\n[log]");
+    let (counts, reasons) = validate_log(&run_cli("run", &config, tmp.path()));
     for topic in ["episode", "step", "plan", "summary"] {
         assert!(
             counts[&format!("/infogive/{topic}")] > 0,

@@ -37,6 +37,18 @@ weights = [1.0, 1.0, 10.0, 100.0, 0.0]
 epsilon = 0.5
 "#;
 
+/// Every file `learn` writes into its folder.
+const OUTPUTS: [&str; 8] = [
+    "curves.csv",
+    "curves.svg",
+    "curves.png",
+    "by_type.csv",
+    "by_type.svg",
+    "by_type.png",
+    "summary.json",
+    "log.mcap",
+];
+
 fn run(cfg: &Path, out: &Path, threads: &str) -> i32 {
     infogive_cli::main_with_args([
         "infogive",
@@ -56,16 +68,7 @@ fn learn_writes_curves_plots_summary_and_a_log_with_training() {
     std::fs::write(&cfg, TINY).unwrap();
     let out1 = tmp.path().join("one");
     assert_eq!(run(&cfg, &out1, "1"), 0);
-    for f in [
-        "curves.csv",
-        "curves.svg",
-        "curves.png",
-        "by_type.csv",
-        "by_type.svg",
-        "by_type.png",
-        "summary.json",
-        "log.mcap",
-    ] {
+    for f in OUTPUTS {
         assert!(out1.join(f).is_file(), "{f} missing");
     }
     let curves = std::fs::read_to_string(out1.join("curves.csv")).unwrap();
@@ -206,16 +209,7 @@ fn trials_in(dir: &Path) -> Vec<String> {
 }
 
 fn assert_whole_outputs(dir: &Path) {
-    for f in [
-        "curves.csv",
-        "curves.svg",
-        "curves.png",
-        "by_type.csv",
-        "by_type.svg",
-        "by_type.png",
-        "summary.json",
-        "log.mcap",
-    ] {
+    for f in OUTPUTS {
         assert!(dir.join(f).is_file(), "{f} missing");
     }
     for e in std::fs::read_dir(dir).unwrap() {
