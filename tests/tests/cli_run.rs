@@ -235,7 +235,7 @@ fn bad_configs_exit_with_code_2_name_the_key_and_write_nothing() {
         (
             "huge null score",
             "[human]\nweights = [1.0, 1.0, 1.0, 1.0, 1.0]\nnull = 1e308\n",
-            "score.null",
+            "human.null = 1e308 is out of range",
         ),
         (
             "name escaping results",
@@ -419,5 +419,79 @@ fn topview_rejects_a_gridworld_config_before_making_its_folder() {
     assert!(
         !out.exists(),
         "topview made its folder for a config it rejects"
+    );
+}
+
+#[test]
+fn a_log_that_cannot_be_written_loses_the_log_not_the_trials() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path(), "small.toml", SMALL_GRID);
+    let out = tmp.path().join("out");
+    // A folder where the log should go: the log's rename fails after every trial ran.
+    std::fs::create_dir_all(out.join("log.mcap")).unwrap();
+    assert_eq!(cli(&["run", &cfg, "--out", out.to_str().unwrap()]), 1);
+    let csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+    assert_eq!(
+        csv.lines().count(),
+        1 + 12,
+        "every finished trial is in episodes.csv"
+    );
+    assert!(out.join("summary.json").is_file());
+    assert!(
+        !out.join("log.mcap.tmp").exists(),
+        "a temporary log was left"
+    );
+}
+
+#[test]
+fn rows_without_finished_trials_show_no_numbers_in_the_table() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let row = r#"{"domain": "gridworld", "n": 4, "m": 1, "f": "identity", "trials": 0,
+        "human_score": {"mean": 0.0, "ci95_low": 0.0, "ci95_high": 0.0},
+        "info_per_step": {"mean": 0.0}, "plan_runtime_s": {"mean": 0.0}}"#;
+    std::fs::write(dir.join("summary.json"), format!(r#"{{"rows": [{row}]}}"#)).unwrap();
+    let md = infogive_cli::table::table(dir).unwrap();
+    assert!(
+        md.contains("N=4 M=1 f=id (no finished trials) | – |"),
+        "{md}"
+    );
+    assert!(!md.contains("inf×"), "{md}");
+}
+
+#[test]
+fn a_file_name_that_cannot_name_a_results_folder_needs_a_name_or_out() {
+    let tmp = tempfile::tempdir().unwrap();
+    let unnamed = SMALL_GRID.replace("name = \"small\"\n", "");
+    assert_ne!(unnamed, SMALL_GRID, "the config changed");
+    let cfg = write_config(tmp.path(), "my config.toml", &unnamed);
+    let err = infogive_cli::run(clap::Parser::parse_from(["infogive", "run", cfg.as_str()]))
+        .expect_err("a name with a space");
+    assert_eq!(infogive_cli::error::exit_code(&err), 2);
+    assert!(format!("{err:#}").contains("\"my config\""), "{err:#}");
+    let out = tmp.path().join("out");
+    assert_eq!(cli(&["run", &cfg, "--out", out.to_str().unwrap()]), 0);
+}
+
+#[test]
+fn exact_mode_lowers_its_default_node_limit_to_what_the_domain_allows() {
+    let tmp = tempfile::tempdir().unwrap();
+    let exact = SMALL_GRID.replace("[log]", "[planner]\nmode = \"exact\"\nhorizon = 3\n\n[log]");
+    let cfg = write_config(tmp.path(), "exact.toml", &exact);
+    let exp = infogive_cli::config::Experiment::from_toml(&exact, "exact").unwrap();
+    // 3 × 3 cells, 4 types: 73 candidate edges a node.
+    assert_eq!(
+        exp.mode,
+        PlanMode::Exact {
+            max_nodes: infogive_cli::config::MAX_LAYER_CANDIDATES / 73
+        }
+    );
+    let out = tmp.path().join("out");
+    assert_eq!(cli(&["run", &cfg, "--out", out.to_str().unwrap()]), 0);
+    let set = exact.replace("horizon = 3", "horizon = 3\nmax_nodes = 1000000");
+    let err = infogive_cli::config::Experiment::from_toml(&set, "exact").unwrap_err();
+    assert!(
+        format!("{err:#}").contains("planner.max_nodes = 1000000 is out of range"),
+        "{err:#}"
     );
 }

@@ -114,8 +114,9 @@ pub struct RawPlanner {
     #[serde(default = "default_beam")]
     pub beam_width: usize,
     /// Node limit per layer in exact mode (default 1,000,000).
-    #[serde(default = "default_max_nodes")]
-    pub max_nodes: usize,
+    /// Unset: the default, lowered to what the domain's layers can hold in memory.
+    #[serde(default)]
+    pub max_nodes: Option<usize>,
     /// Timesteps the information planner looks ahead at once (default 32; 0: the whole
     /// acting plan).
     #[serde(default = "default_horizon")]
@@ -140,16 +141,13 @@ fn default_mode() -> String {
 fn default_beam() -> usize {
     PlanMode::DEFAULT_BEAM_WIDTH
 }
-fn default_max_nodes() -> usize {
-    PlanMode::DEFAULT_MAX_NODES
-}
 
 impl Default for RawPlanner {
     fn default() -> Self {
         Self {
             mode: default_mode(),
             beam_width: default_beam(),
-            max_nodes: default_max_nodes(),
+            max_nodes: None,
             horizon: default_horizon(),
             skip_penalized: default_skip_penalized(),
         }
@@ -336,11 +334,11 @@ impl Experiment {
                 }
             }
             "exact" => {
-                if raw.planner.max_nodes == 0 {
+                if raw.planner.max_nodes == Some(0) {
                     return Err(out_of_range("planner.max_nodes", 0, ">= 1"));
                 }
                 PlanMode::Exact {
-                    max_nodes: raw.planner.max_nodes,
+                    max_nodes: raw.planner.max_nodes.unwrap_or(PlanMode::DEFAULT_MAX_NODES),
                 }
             }
             other => {
@@ -370,6 +368,7 @@ impl Experiment {
             raw.rows.clone()
         };
         let mut rows = Vec::with_capacity(rows_raw.len());
+        let mut mode = mode;
         for (r, row) in rows_raw.iter().enumerate() {
             let key = |k: &str| {
                 if raw.rows.is_empty() {
@@ -408,6 +407,12 @@ impl Experiment {
                 }
             };
             let edges = domain.edges_per_node();
+            if let PlanMode::Exact { max_nodes } = &mut mode
+                && raw.planner.max_nodes.is_none()
+            {
+                // The default node limit, lowered to what this domain's layers can hold.
+                *max_nodes = (*max_nodes).min(MAX_LAYER_CANDIDATES / edges).max(1);
+            }
             let (nodes_key, nodes) = match mode {
                 PlanMode::Pruned { beam_width } => ("planner.beam_width", beam_width),
                 PlanMode::Exact { max_nodes } => ("planner.max_nodes", max_nodes),
@@ -448,7 +453,8 @@ impl Experiment {
             };
             score
                 .check()
-                .map_err(|e| bad_input(format!("human: {e}")))?;
+                // The core names its parameters `score.*`; here they are `[human]` keys.
+                .map_err(|e| bad_input(e.to_string().replacen("score.", "human.", 1)))?;
             let weights = row
                 .weights
                 .clone()
@@ -517,9 +523,21 @@ impl Experiment {
     }
 }
 
+/// The results folder: `--out` when given, else `results/<name>`, whose name (the config's
+/// `name`, or its file name) must then be a plain folder name (see [`check_name`]).
+pub fn out_dir(out: Option<std::path::PathBuf>, name: &str) -> Result<std::path::PathBuf> {
+    match out {
+        Some(dir) => Ok(dir),
+        None => {
+            check_name(name)?;
+            Ok(std::path::Path::new("results").join(name))
+        }
+    }
+}
+
 /// An experiment name becomes a folder under `results/`: one path component of letters,
 /// digits, `-`, `_` and `.`, not starting with `.`.
-fn check_name(name: &str) -> Result<()> {
+pub fn check_name(name: &str) -> Result<()> {
     let allowed = |c: char| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.');
     if name.is_empty()
         || name.len() > MAX_NAME_LEN
@@ -528,7 +546,8 @@ fn check_name(name: &str) -> Result<()> {
     {
         return Err(bad_input(format!(
             "name = {name:?} is not allowed, allowed: 1..={MAX_NAME_LEN} letters, digits, \
-             '-', '_' or '.', not starting with '.' (it names the folder results/<name>)"
+             '-', '_' or '.', not starting with '.' (it names the folder results/<name>; \
+             without a `name` key the config's file name is used, so set `name` or --out)"
         )));
     }
     Ok(())

@@ -108,13 +108,18 @@ pub(crate) fn run_in<D: Domain>(
 pub fn run_trial(exp: &Experiment, row_index: usize, trial: usize) -> Result<TrialResult> {
     let row = &exp.rows[row_index];
     let seed = trial_seed(exp.seed, row_index, trial);
+    let at = || format!("row {:?}, trial {trial} (seed {seed})", row.label);
     match &row.domain {
         DomainSpec::Grid(g) => {
-            let mut d = GridDomain::new(g.clone(), seed).map_err(bad_input)?;
+            let mut d = GridDomain::new(g.clone(), seed)
+                .map_err(bad_input)
+                .with_context(at)?;
             run_in(&mut d, exp, row_index, row, trial, seed, None)
         }
         DomainSpec::Zones(z) => {
-            let mut d = ZonesDomain::new((**z).clone(), seed).map_err(bad_input)?;
+            let mut d = ZonesDomain::new((**z).clone(), seed)
+                .map_err(bad_input)
+                .with_context(at)?;
             run_in(&mut d, exp, row_index, row, trial, seed, None)
         }
     }
@@ -162,6 +167,9 @@ pub struct RunSummary {
     pub mode: String,
     /// True when Ctrl-C stopped the run early (the rows hold the finished trials).
     pub cancelled: bool,
+    /// The first failing trial's error, when one failed (the rows hold the finished
+    /// trials; the command still exits with that error).
+    pub failure: Option<String>,
     /// Per row.
     pub rows: Vec<RowSummary>,
 }
@@ -204,6 +212,7 @@ pub fn summarize(exp: &Experiment, results: &[TrialResult], cancelled: bool) -> 
         trials_per_row: exp.trials,
         mode: exp.mode.name().into(),
         cancelled,
+        failure: None,
         rows,
     }
 }
@@ -273,6 +282,35 @@ pub fn check_domains(exp: &Experiment) -> Result<()> {
     Ok(())
 }
 
+/// What a run wrote: the first error, and every file it could not write removed.
+#[derive(Default)]
+struct Outputs {
+    first_error: Option<anyhow::Error>,
+}
+
+impl Outputs {
+    /// Records the outcome of writing `path`; a failure removes what an earlier run left
+    /// there.
+    fn keep(&mut self, path: &Path, outcome: Result<()>) {
+        if let Err(e) = outcome {
+            remove_stale(path).ok();
+            self.first_error.get_or_insert(e);
+        }
+    }
+
+    /// The table of the finished trials (its Markdown), or none of an earlier run's
+    /// table files.
+    fn table(&mut self, dir: &Path) -> String {
+        crate::table::table(dir).unwrap_or_else(|e| {
+            for f in ["table.md", "table.csv", "table.svg", "table.png"] {
+                remove_stale(&dir.join(f)).ok();
+            }
+            self.first_error.get_or_insert(e);
+            String::new()
+        })
+    }
+}
+
 /// Removes a file left by an earlier run that this run does not write.
 pub fn remove_stale(path: &Path) -> Result<()> {
     match std::fs::remove_file(path) {
@@ -292,6 +330,8 @@ pub struct RunOutput {
     pub summary: RunSummary,
     /// Every finished trial, in (row, trial) order.
     pub results: Vec<TrialResult>,
+    /// Table 1 of the run, as Markdown (also in `table.md`).
+    pub table: String,
 }
 
 /// Runs an experiment into `dir`: trials in parallel (in the current rayon pool), written
@@ -326,6 +366,7 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
     let chunk = (rayon::current_num_threads() * 4).max(4);
     let mut results: Vec<TrialResult> = Vec::with_capacity(jobs.len());
     let mut failure = None;
+    let mut log_error: Option<anyhow::Error> = None;
     for group in jobs.chunks(chunk) {
         if CANCELLED.load(Ordering::SeqCst) {
             break;
@@ -344,8 +385,16 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
         for outcome in outcomes.into_iter().flatten() {
             match outcome {
                 Ok(mut res) => {
-                    if let Some(log) = log.as_mut() {
-                        log.write_trial(&res.messages, res.slots)?;
+                    if let Some(writer) = log.as_mut()
+                        && let Err(e) = writer.write_trial(&res.messages, res.slots)
+                    {
+                        // The log is lost, not the trials: the summary is still written.
+                        if let Some(writer) = log.take() {
+                            writer.abandon();
+                        }
+                        log_error.get_or_insert(
+                            e.context(format!("writing {}", dir.join("log.mcap").display())),
+                        );
                     }
                     res.messages = Vec::new();
                     results.push(res);
@@ -370,35 +419,70 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
         }
         return Err(e);
     }
-    // Whatever happened, what finished goes to disk, whole.
-    match log {
-        Some(log) => {
-            log.finish()?;
+    // Whatever happened, what finished goes to disk, whole. Each file is tried even when
+    // one before it failed, and a file this run could not write is removed, so that the
+    // folder never mixes this run's files with an earlier run's.
+    let log_path = dir.join("log.mcap");
+    let mut written = Outputs::default();
+    match (log, log_error) {
+        (Some(writer), _) => {
+            let tmp = log_path.with_extension("mcap.tmp");
+            let finished = writer.finish().map(|_| ());
+            if finished.is_err() {
+                std::fs::remove_file(tmp).ok();
+            }
+            written.keep(&log_path, finished);
         }
-        // A log of an earlier run would pose as this run's.
-        None => remove_stale(&dir.join("log.mcap"))?,
+        (None, Some(e)) => written.keep(&log_path, Err(e)),
+        // No log asked for: one of an earlier run would pose as this run's.
+        (None, None) => written.keep(&log_path, remove_stale(&log_path)),
     }
-    let summary = summarize(exp, &results, cancelled);
-    crate::write_atomically(
-        &dir.join("summary.json"),
-        (serde_json::to_string_pretty(&summary)? + "\n").as_bytes(),
-    )?;
+    let summary = RunSummary {
+        failure: failure.as_ref().map(|e| format!("{e:#}")),
+        ..summarize(exp, &results, cancelled)
+    };
+    let summary_path = dir.join("summary.json");
+    written.keep(
+        &summary_path,
+        serde_json::to_string_pretty(&summary)
+            .map_err(anyhow::Error::from)
+            .and_then(|json| crate::write_atomically(&summary_path, (json + "\n").as_bytes())),
+    );
     let mut csv = String::from(EPISODES_HEADER);
     csv.push('\n');
     for t in &results {
         csv.push_str(&episode_line(exp, t));
         csv.push('\n');
     }
-    crate::write_atomically(&dir.join("episodes.csv"), csv.as_bytes())?;
+    let csv_path = dir.join("episodes.csv");
+    written.keep(
+        &csv_path,
+        crate::write_atomically(&csv_path, csv.as_bytes()),
+    );
     if let Some(e) = failure {
         // The finished trials' table, so that every file in `dir` is of this run; the
         // trial's failure is the error to report.
-        crate::table::table(dir).ok();
+        // Also when the summary could not be written: the table then goes, not stays stale.
+        written.table(dir);
+        eprintln!(
+            "the {} finished trials of {} are in {}",
+            results.len(),
+            jobs.len(),
+            dir.display()
+        );
+        if let Some(w) = written.first_error {
+            eprintln!("error: {w:#}");
+        }
+        return Err(e);
+    }
+    let table = written.table(dir);
+    if let Some(e) = written.first_error {
         return Err(e);
     }
     Ok(RunOutput {
         dir: dir.to_path_buf(),
         summary,
         results,
+        table,
     })
 }

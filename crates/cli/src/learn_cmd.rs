@@ -342,7 +342,7 @@ pub fn run_learn(config: &Path, out: Option<PathBuf>, threads: Option<usize>) ->
     if threads == Some(0) {
         return Err(bad_input("--threads = 0 is out of range, allowed: >= 1"));
     }
-    let dir = out.unwrap_or_else(|| PathBuf::from("results").join(&exp.name));
+    let dir = crate::config::out_dir(out, &exp.name)?;
     crate::install_ctrlc();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))

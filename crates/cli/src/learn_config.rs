@@ -4,6 +4,7 @@
 use crate::config::Row;
 use crate::error::bad_input;
 use anyhow::Result;
+use infogive_core::score::MAX_SCORE_MAGNITUDE;
 use infogive_learn::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -360,12 +361,12 @@ impl LearnConfig {
                 .weights
                 .iter()
                 .enumerate()
-                .find(|(_, w)| !w.is_finite() || **w < 0.0)
+                .find(|(_, w)| !(0.0..=MAX_SCORE_MAGNITUDE).contains(*w))
             {
                 return Err(out_of_range(
                     &format!("learn.changes[{i}].weights[{j}]"),
-                    w,
-                    "a finite number >= 0",
+                    format!("{w:e}"),
+                    &format!("a number in [0, {MAX_SCORE_MAGNITUDE:e}] (as [human] weights)"),
                 ));
             }
         }

@@ -180,14 +180,14 @@ pub fn run(cli: Cli) -> Result<()> {
                     .with_context(|| format!("in {}", config.display()))?;
             }
             check_threads(threads)?;
-            let dir = out.unwrap_or_else(|| PathBuf::from("results").join(&exp.name));
+            let dir = config::out_dir(out, &exp.name)?;
             install_ctrlc();
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads.unwrap_or(0))
                 .build()
                 .context("starting worker threads")?;
             let output = pool.install(|| experiment::run_experiment(&exp, &dir))?;
-            let md = table::table(&output.dir)?;
+            let md = &output.table;
             let mut stdout = std::io::stdout();
             writeln!(
                 stdout,
@@ -217,7 +217,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 return Err(error::bad_input("topview needs domain.kind = \"zones\""));
             }
             experiment::check_domains(&exp)?;
-            let dir = out.unwrap_or_else(|| PathBuf::from("results").join(&exp.name));
+            let dir = config::out_dir(out, &exp.name)?;
             experiment::prepare_out_dir(&dir)?;
             let (svg, png) = scene_log::draw_initial_scene(&exp, steps, &dir)?;
             println!("{}\n{}", svg.display(), png.display());

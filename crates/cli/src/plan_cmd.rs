@@ -12,6 +12,8 @@ use std::path::{Path, PathBuf};
 /// `infogive plan PROBLEM [--out FILE]`: checks `--out` first, then reads, solves and writes
 /// the plan (stdout without `--out`).
 pub fn plan_command(problem: &Path, out: Option<&Path>) -> Result<()> {
+    // `--out -` is stdout, as the problem `-` is stdin.
+    let out = out.filter(|o| o.as_os_str() != "-");
     let target = out.map(|o| check_out(o, problem)).transpose()?;
     let text = read_problem(problem)?;
     let plan = solve_json(&text)?;

@@ -9,7 +9,7 @@ use crate::config::{DomainSpec, Experiment};
 use crate::experiment::{TrialResult, run_in, run_trial};
 use crate::records::{LogMessage, StepHook, Topic};
 use crate::scene::{SCENE_SCHEMA_NAME, scene_schema_json, scene_update};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use infogive_core::domain::{Domain, FactorSpec, Outcome};
 use infogive_core::prelude::*;
 use infogive_sim::zones::{VisualState, ZonesDomain};
@@ -104,7 +104,9 @@ pub fn run_trial_logged(exp: &Experiment, row: usize, trial: usize) -> Result<Tr
         return run_trial(exp, row, trial);
     }
     let seed = crate::config::trial_seed(exp.seed, row, trial);
-    let inner = ZonesDomain::new((**z).clone(), seed).map_err(crate::error::bad_input)?;
+    let inner = ZonesDomain::new((**z).clone(), seed)
+        .map_err(crate::error::bad_input)
+        .with_context(|| format!("row {:?}, trial {trial} (seed {seed})", r.label))?;
     let latest = Rc::new(RefCell::new(None));
     let mut domain = SceneCapture {
         inner,

@@ -75,22 +75,29 @@ pub fn table(dir: &Path) -> Result<String> {
         let m = count("m")? as usize;
         let f = text("f")?;
         let trials = count("trials")?;
-        // A row without finished trials (an interrupted run) has no means: null in JSON.
-        let number = |name: &str, part: &str| match r[name][part].as_f64() {
-            Some(x) => Ok(x),
-            None if trials == 0 && r[name][part].is_null() => Ok(f64::NAN),
-            None => Err(field(&format!("{name}.{part}"), "a number")),
+        let number = |name: &str, part: &str| {
+            r[name][part]
+                .as_f64()
+                .ok_or_else(|| field(&format!("{name}.{part}"), "a number"))
         };
-        let score = number("human_score", "mean")?;
-        let lo = number("human_score", "ci95_low")?;
-        let hi = number("human_score", "ci95_high")?;
-        let ips = number("info_per_step", "mean")?;
-        let rt = number("plan_runtime_s", "mean")?;
         let short = match f {
             "identity" => "id",
             "square" => "sq",
             other => other,
         };
+        if trials == 0 {
+            // An interrupted run's rows that never ran: no numbers, rather than zeros.
+            md.push_str(&format!(
+                "| N={n} M={m} f={short} (no finished trials) | – | – | – | – | – | – | – | – | – |\n"
+            ));
+            csv.push_str(&format!("{domain},{n},{m},{f},0,,,,,,,,,,\n"));
+            continue;
+        }
+        let score = number("human_score", "mean")?;
+        let lo = number("human_score", "ci95_low")?;
+        let hi = number("human_score", "ci95_high")?;
+        let ips = number("info_per_step", "mean")?;
+        let rt = number("plan_runtime_s", "mean")?;
         match paper_row(domain, n, m, f) {
             Some((ps, pi, pr)) => {
                 plot_rows.push(crate::table_plot::PlotRow {

@@ -125,39 +125,41 @@ impl Default for ScoreParams {
 /// to millions of steps, and squares gains, so larger values could overflow to infinity.
 pub const MAX_SCORE_MAGNITUDE: f64 = 1e100;
 
+/// A number as an error message shows it: in exponent form when huge or tiny, so that 1e308
+/// is not printed as 309 digits.
+fn compact(x: f64) -> String {
+    if x != 0.0 && !(1e-6..1e15).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        x.to_string()
+    }
+}
+
 impl ScoreParams {
-    /// Checks the ranges: numbers of magnitude at most [`MAX_SCORE_MAGNITUDE`]; a positive
-    /// threshold for f = log; penalty ≥ 0.
+    /// Checks the ranges: numbers of magnitude at most [`MAX_SCORE_MAGNITUDE`], the repeat
+    /// penalty ≥ 0; a positive threshold for f = log.
     pub fn check(&self) -> Result<()> {
-        let finite = [
-            ("score.threshold", self.threshold),
-            ("score.below_threshold", self.below_threshold),
-            ("score.null", self.null),
-            ("score.repeat_penalty", self.repeat_penalty),
+        let max = MAX_SCORE_MAGNITUDE;
+        let checks = [
+            ("score.threshold", self.threshold, -max),
+            ("score.below_threshold", self.below_threshold, -max),
+            ("score.null", self.null, -max),
+            ("score.repeat_penalty", self.repeat_penalty, 0.0),
         ];
-        for (name, x) in finite {
-            if x.is_nan() || x.abs() > MAX_SCORE_MAGNITUDE {
+        for (name, x, low) in checks {
+            if !(low..=max).contains(&x) {
                 return Err(CoreError::OutOfRange {
                     name: name.into(),
-                    found: x.to_string(),
-                    allowed: format!(
-                        "a number in [-{MAX_SCORE_MAGNITUDE:e}, {MAX_SCORE_MAGNITUDE:e}]"
-                    ),
+                    found: compact(x),
+                    allowed: format!("a number in [{}, {max:e}]", compact(low)),
                 });
             }
         }
         if self.f == GainFn::Log && self.threshold <= 0.0 {
             return Err(CoreError::OutOfRange {
                 name: "score.threshold".into(),
-                found: self.threshold.to_string(),
+                found: compact(self.threshold),
                 allowed: "> 0 when f = \"log\"".into(),
-            });
-        }
-        if self.repeat_penalty < 0.0 {
-            return Err(CoreError::OutOfRange {
-                name: "score.repeat_penalty".into(),
-                found: self.repeat_penalty.to_string(),
-                allowed: ">= 0".into(),
             });
         }
         Ok(())
