@@ -1,5 +1,6 @@
 //! Ctrl-C during a sweep: what finished is on disk, the log is whole and readable, and the
-//! summary says the run was cut. (Its own test binary: the flag is process-wide.)
+//! summary says the run was cut; Ctrl-C before anything finished leaves the folder as it
+//! was. (Its own test binary: the flag is process-wide.)
 
 mod common;
 use common::*;
@@ -49,4 +50,21 @@ fn a_cancelled_sweep_leaves_a_readable_log_and_the_finished_trials() {
     assert_eq!(rows as usize, finished);
     assert!(finished < 10_000, "the sweep was not cut");
     assert_eq!(summary["cancelled"], true);
+
+    // Interrupted again, this time before any trial finishes (the flag is still set): the
+    // folder keeps the results above, file for file.
+    let files = ["summary.json", "episodes.csv", "log.mcap", "table.md"];
+    let before: Vec<Vec<u8>> = files
+        .iter()
+        .map(|f| std::fs::read(out.join(f)).unwrap())
+        .collect();
+    let code = cli(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(
+        code, 1,
+        "an interrupted run with nothing finished is a failure"
+    );
+    for (f, old) in files.iter().zip(&before) {
+        assert_eq!(&std::fs::read(out.join(f)).unwrap(), old, "{f} changed");
+    }
+    assert!(!out.join("log.mcap.tmp").exists());
 }

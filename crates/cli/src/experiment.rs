@@ -410,14 +410,17 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
     }
     bar.finish_and_clear();
     let cancelled = CANCELLED.load(Ordering::SeqCst);
-    if results.is_empty()
-        && let Some(e) = failure
-    {
+    if results.is_empty() && (failure.is_some() || cancelled) {
         // Nothing finished: an earlier run's results in `dir` stay as they were.
         if let Some(log) = log {
             log.abandon();
         }
-        return Err(e);
+        return Err(failure.unwrap_or_else(|| {
+            anyhow::anyhow!(
+                "interrupted before any trial finished: nothing was written to {}",
+                dir.display()
+            )
+        }));
     }
     // Whatever happened, what finished goes to disk, whole. Each file is tried even when
     // one before it failed, and a file this run could not write is removed, so that the
@@ -460,9 +463,8 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
         crate::write_atomically(&csv_path, csv.as_bytes()),
     );
     if let Some(e) = failure {
-        // The finished trials' table, so that every file in `dir` is of this run; the
-        // trial's failure is the error to report.
-        // Also when the summary could not be written: the table then goes, not stays stale.
+        // The finished trials' table (or, if the summary could not be written, no table),
+        // so that every file in `dir` is of this run; the trial's failure is the error.
         written.table(dir);
         eprintln!(
             "the {} finished trials of {} are in {}",
