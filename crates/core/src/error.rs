@@ -15,7 +15,8 @@ pub enum CoreError {
     },
     /// A probability or weight that is negative, NaN or infinite.
     #[error(
-        "{what}: factor {factor}, value {value} is {found}, allowed: a finite number {allowed}"
+        "{what}: factor {factor}, value {value} is {}, allowed: a finite number {allowed}",
+        crate::score::compact(*.found)
     )]
     BadNumber {
         /// Which input.

@@ -126,6 +126,44 @@ fn figure_2_not_at_t3_gains_about_0_03() {
 }
 
 #[test]
+fn weights_and_score_parameters_are_bounded_so_totals_stay_finite() {
+    let err = Weights::new(&[vec![1e300, 1.0]], None)
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        err,
+        "weights: factor 0, value 0 is 1e300, allowed: a finite number in [0, 1e100]"
+    );
+    let err = Weights::new(&[vec![1e60, 1.0]], Some(&[1e60])).unwrap_err();
+    let err = err.to_string();
+    assert!(
+        err.starts_with("factor_weights[0] × weights of factor 0 = 9.99")
+            && err.ends_with("e119 is out of range, allowed: at most 1e100"),
+        "{err}"
+    );
+    Weights::new(&[vec![1e50, 1.0]], Some(&[1e49])).unwrap();
+    for (params, name) in [
+        (
+            ScoreParams {
+                null: 1e308,
+                ..ScoreParams::default()
+            },
+            "score.null = 1e308",
+        ),
+        (
+            ScoreParams {
+                repeat_penalty: -1.0,
+                ..ScoreParams::default()
+            },
+            "score.repeat_penalty = -1 is out of range, allowed: a number in [0, 1e100]",
+        ),
+    ] {
+        let err = params.check().unwrap_err().to_string();
+        assert!(err.starts_with(name), "{err}");
+    }
+}
+
+#[test]
 fn bad_beliefs_are_typed_errors() {
     assert!(matches!(
         FactoredBelief::from_factors(&[vec![0.5, 0.6]], "b"),
