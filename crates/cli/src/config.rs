@@ -320,7 +320,7 @@ impl Experiment {
                 &format!("1..={MAX_STEP_CAP}"),
             ));
         }
-        let mode = match raw.planner.mode.as_str() {
+        let mut mode = match raw.planner.mode.as_str() {
             "pruned" => {
                 if raw.planner.beam_width == 0 || raw.planner.beam_width > 100_000 {
                     return Err(out_of_range(
@@ -368,7 +368,6 @@ impl Experiment {
             raw.rows.clone()
         };
         let mut rows = Vec::with_capacity(rows_raw.len());
-        let mut mode = mode;
         for (r, row) in rows_raw.iter().enumerate() {
             let key = |k: &str| {
                 if raw.rows.is_empty() {
@@ -451,10 +450,7 @@ impl Experiment {
                 null: raw.human.null.unwrap_or(defaults.null),
                 repeat_penalty: raw.human.repeat_penalty.unwrap_or(defaults.repeat_penalty),
             };
-            score
-                .check()
-                // The core names its parameters `score.*`; here they are `[human]` keys.
-                .map_err(|e| bad_input(e.to_string().replacen("score.", "human.", 1)))?;
+            score.check_in("human").map_err(bad_input)?;
             let weights = row
                 .weights
                 .clone()

@@ -428,14 +428,7 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
     let log_path = dir.join("log.mcap");
     let mut written = Outputs::default();
     match (log, log_error) {
-        (Some(writer), _) => {
-            let tmp = log_path.with_extension("mcap.tmp");
-            let finished = writer.finish().map(|_| ());
-            if finished.is_err() {
-                std::fs::remove_file(tmp).ok();
-            }
-            written.keep(&log_path, finished);
-        }
+        (Some(writer), _) => written.keep(&log_path, writer.finish().map(|_| ())),
         (None, Some(e)) => written.keep(&log_path, Err(e)),
         // No log asked for: one of an earlier run would pose as this run's.
         (None, None) => written.keep(&log_path, remove_stale(&log_path)),

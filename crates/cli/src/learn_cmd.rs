@@ -339,9 +339,6 @@ pub fn run_learn(config: &Path, out: Option<PathBuf>, threads: Option<usize>) ->
         Experiment::from_raw(raw, &stem).with_context(|| format!("in {}", config.display()))?;
     let lc = LearnConfig::from_table(learn, &exp.rows[0])
         .with_context(|| format!("in {}", config.display()))?;
-    if threads == Some(0) {
-        return Err(bad_input("--threads = 0 is out of range, allowed: >= 1"));
-    }
     let dir = crate::config::out_dir(out, &exp.name)?;
     crate::install_ctrlc();
     let pool = rayon::ThreadPoolBuilder::new()
@@ -641,17 +638,14 @@ fn write_log(trials: &[TrialOut], path: &Path) -> Result<()> {
         Topic::Summary,
         Topic::Train,
     ];
-    let written = LogWriter::create(path, &topics, None).and_then(|mut log| {
-        for t in trials {
-            for (messages, slots) in &t.logs {
-                log.write_trial(messages, *slots)?;
+    let mut log = LogWriter::create(path, &topics, None)?;
+    for t in trials {
+        for (messages, slots) in &t.logs {
+            if let Err(e) = log.write_trial(messages, *slots) {
+                log.abandon();
+                return Err(e);
             }
         }
-        log.finish()
-    });
-    if written.is_err() {
-        // `LogWriter` writes `log.mcap.tmp` (see `mcap_log`).
-        let _ = std::fs::remove_file(path.with_extension("mcap.tmp"));
     }
-    written.map(|_| ())
+    log.finish().map(|_| ())
 }

@@ -172,7 +172,18 @@ impl LogWriter {
         scene_schema: Option<(&str, &str)>,
     ) -> Result<Self> {
         let tmp = path.with_extension("mcap.tmp");
-        let file = File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+        Self::start(path, &tmp, topics, scene_schema).inspect_err(|_| {
+            std::fs::remove_file(&tmp).ok();
+        })
+    }
+
+    fn start(
+        path: &Path,
+        tmp: &Path,
+        topics: &[Topic],
+        scene_schema: Option<(&str, &str)>,
+    ) -> Result<Self> {
+        let file = File::create(tmp).with_context(|| format!("creating {}", tmp.display()))?;
         let options = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .profile("")
@@ -202,7 +213,7 @@ impl LogWriter {
             channels,
             sequence: 0,
             clock: 0,
-            tmp,
+            tmp: tmp.to_path_buf(),
             path: path.to_path_buf(),
         })
     }
@@ -236,12 +247,21 @@ impl LogWriter {
         std::fs::remove_file(tmp).ok();
     }
 
-    /// Writes the summary section and footer, then renames the file to its real name.
+    /// Writes the summary section and footer, then renames the file to its real name. On
+    /// failure the temporary file is removed and `path` is left as it was.
     pub fn finish(mut self) -> Result<PathBuf> {
-        self.writer.finish().context("finishing the MCAP log")?;
+        let finished = self.writer.finish().context("finishing the MCAP log");
         drop(self.writer);
-        std::fs::rename(&self.tmp, &self.path)
-            .with_context(|| format!("renaming to {}", self.path.display()))?;
-        Ok(self.path)
+        let renamed = finished.and_then(|_| {
+            std::fs::rename(&self.tmp, &self.path)
+                .with_context(|| format!("renaming to {}", self.path.display()))
+        });
+        match renamed {
+            Ok(()) => Ok(self.path),
+            Err(e) => {
+                std::fs::remove_file(&self.tmp).ok();
+                Err(e)
+            }
+        }
     }
 }

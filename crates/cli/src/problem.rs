@@ -16,11 +16,6 @@ pub const MAX_BEAM_WIDTH: usize = 100_000;
 pub const MAX_MAX_NODES: usize = 10_000_000;
 /// The planner's estimated working memory may not exceed this: 4 GiB.
 pub const MEMORY_BUDGET_BYTES: u64 = 4 << 30;
-/// The largest magnitude of a score parameter (`threshold`, `below_threshold`, `null`,
-/// `repeat_penalty`) and of a value's weight times its factor's weight. With at most
-/// [`MAX_PROBLEM_BYTES`] of input (so fewer than 2^30 factors and timesteps), no gain, its
-/// square or a plan's total can overflow to infinity.
-pub const MAX_MAGNITUDE: f64 = infogive_core::score::MAX_SCORE_MAGNITUDE;
 /// The value masks of the information space (one byte per information per value of its
 /// factor) may take at most this: 256 MiB.
 pub const MAX_INFO_MASK_BYTES: u64 = 1 << 28;
@@ -150,7 +145,6 @@ pub fn solve_json(text: &str) -> Result<PlanJson> {
     let p: ProblemJson =
         serde_json::from_str(text).map_err(|e| bad_input(format!("problem JSON: {e}")))?;
     let start = FactoredBelief::from_factors(&p.start_belief, "start_belief").map_err(bad_input)?;
-    check_weight_scale(&p)?;
     let weights = Weights::new(&p.weights, p.factor_weights.as_deref()).map_err(bad_input)?;
     weights
         .check_layout(start.layout(), "start_belief")
@@ -185,7 +179,6 @@ pub fn solve_json(text: &str) -> Result<PlanJson> {
     )
     .map_err(bad_input)?;
     let forward = SymmetricNoise::new(p.forward_epsilon).map_err(bad_input)?;
-    check_score(&p.score)?;
     let score = EntropyScore::new(weights, p.score.params()).map_err(bad_input)?;
     let problem = PlanProblem {
         forward: &forward,
@@ -211,8 +204,9 @@ pub fn solve_json(text: &str) -> Result<PlanJson> {
     if !plan.score.is_finite() {
         return Err(bad_input(format!(
             "the plan's total score is {}: the problem's weights or score parameters are too \
-             large, allowed: magnitudes at most {MAX_MAGNITUDE:e}",
-            plan.score
+             large, allowed: magnitudes at most {:e}",
+            plan.score,
+            infogive_core::score::MAX_SCORE_MAGNITUDE
         )));
     }
     Ok(PlanJson {
@@ -224,79 +218,6 @@ pub fn solve_json(text: &str) -> Result<PlanJson> {
         planned_score: plan.score,
         stats: plan.stats,
     })
-}
-
-/// A number for a message: plain when short, in exponent form when huge or tiny.
-fn num(x: f64) -> String {
-    if x != 0.0 && !(1e-6..1e16).contains(&x.abs()) {
-        format!("{x:e}")
-    } else {
-        format!("{x}")
-    }
-}
-
-/// Score parameters of magnitude above [`MAX_MAGNITUDE`] are bad input (they could make a
-/// plan's total infinite).
-fn check_score(s: &ScoreJson) -> Result<()> {
-    for (name, x) in [
-        ("score.threshold", s.threshold),
-        ("score.below_threshold", s.below_threshold),
-        ("score.null", s.null),
-        ("score.repeat_penalty", s.repeat_penalty),
-    ] {
-        if !(-MAX_MAGNITUDE..=MAX_MAGNITUDE).contains(&x) {
-            return Err(bad_input(format!(
-                "{name} = {} is out of range, allowed: a finite number in [-{MAX_MAGNITUDE:e}, \
-                 {MAX_MAGNITUDE:e}]",
-                num(x)
-            )));
-        }
-    }
-    Ok(())
-}
-
-/// Every weight, and every weight times its factor's weight, at most [`MAX_MAGNITUDE`]
-/// ([`Weights::new`] then checks shapes and signs).
-fn check_weight_scale(p: &ProblemJson) -> Result<()> {
-    let allowed = format!("a finite number in [0, {MAX_MAGNITUDE:e}]");
-    let in_range = |x: f64| (0.0..=MAX_MAGNITUDE).contains(&x);
-    if let Some((k, &v)) = p
-        .factor_weights
-        .iter()
-        .flatten()
-        .enumerate()
-        .find(|(_, v)| !in_range(**v))
-    {
-        return Err(bad_input(format!(
-            "factor_weights: factor {k} is {}, allowed: {allowed}",
-            num(v)
-        )));
-    }
-    for (k, row) in p.weights.iter().enumerate() {
-        let v = p
-            .factor_weights
-            .as_ref()
-            .and_then(|f| f.get(k).copied())
-            .unwrap_or(1.0);
-        for (x, &w) in row.iter().enumerate() {
-            if !in_range(w) {
-                return Err(bad_input(format!(
-                    "weights: factor {k}, value {x} is {}, allowed: {allowed}",
-                    num(w)
-                )));
-            }
-            if !in_range(w * v) {
-                return Err(bad_input(format!(
-                    "weights × factor_weights: factor {k}, value {x}: {} × {} = {}, allowed: \
-                     at most {MAX_MAGNITUDE:e} (a value's weight times its factor's weight)",
-                    num(w),
-                    num(v),
-                    num(w * v)
-                )));
-            }
-        }
-    }
-    Ok(())
 }
 
 /// The sizes the planner's memory grows with.

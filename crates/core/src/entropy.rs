@@ -6,6 +6,7 @@
 
 use crate::belief::{FactoredBelief, Layout};
 use crate::error::{CoreError, Result};
+use crate::score::{MAX_SCORE_MAGNITUDE, compact};
 
 /// The human's weights: one per value of every factor, plus one per factor.
 #[derive(Debug, Clone, PartialEq)]
@@ -47,13 +48,22 @@ impl Weights {
                 for (k, &w) in f.iter().enumerate() {
                     check_weight("factor_weights", k, 0, w)?;
                     // A factor's entropy is weighted by both, so their product is bounded too.
-                    let heaviest = per_value[k].iter().fold(0.0f64, |a, &b| a.max(b));
-                    if heaviest * w > crate::score::MAX_SCORE_MAGNITUDE {
-                        return Err(CoreError::OutOfRange {
-                            name: format!("factor_weights[{k}] × weights of factor {k}"),
-                            found: format!("{:e}", heaviest * w),
-                            allowed: "at most 1e100".into(),
-                        });
+                    for (v, &x) in per_value[k].iter().enumerate() {
+                        if x * w > MAX_SCORE_MAGNITUDE {
+                            return Err(CoreError::OutOfRange {
+                                name: format!("weights × factor_weights: factor {k}, value {v}"),
+                                found: format!(
+                                    "{} × {} = {}",
+                                    compact(x),
+                                    compact(w),
+                                    compact(x * w)
+                                ),
+                                allowed: format!(
+                                    "at most {MAX_SCORE_MAGNITUDE:e} (a value's weight times its \
+                                     factor's weight)"
+                                ),
+                            });
+                        }
                     }
                 }
                 f.to_vec()
@@ -129,7 +139,7 @@ impl Weights {
 }
 
 fn check_weight(what: &str, factor: usize, value: usize, w: f64) -> Result<()> {
-    if !(0.0..=crate::score::MAX_SCORE_MAGNITUDE).contains(&w) {
+    if !(0.0..=MAX_SCORE_MAGNITUDE).contains(&w) {
         return Err(CoreError::BadNumber {
             what: what.into(),
             factor,

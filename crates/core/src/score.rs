@@ -137,19 +137,24 @@ pub(crate) fn compact(x: f64) -> String {
 
 impl ScoreParams {
     /// Checks the ranges: numbers of magnitude at most [`MAX_SCORE_MAGNITUDE`], the repeat
-    /// penalty ≥ 0; a positive threshold for f = log.
+    /// penalty ≥ 0; a positive threshold for f = log. Errors name the keys `score.*`.
     pub fn check(&self) -> Result<()> {
+        self.check_in("score")
+    }
+
+    /// [`ScoreParams::check`], naming the keys `<section>.*` (a config's `human.null`, say).
+    pub fn check_in(&self, section: &str) -> Result<()> {
         let max = MAX_SCORE_MAGNITUDE;
         let checks = [
-            ("score.threshold", self.threshold, -max),
-            ("score.below_threshold", self.below_threshold, -max),
-            ("score.null", self.null, -max),
-            ("score.repeat_penalty", self.repeat_penalty, 0.0),
+            ("threshold", self.threshold, -max),
+            ("below_threshold", self.below_threshold, -max),
+            ("null", self.null, -max),
+            ("repeat_penalty", self.repeat_penalty, 0.0),
         ];
         for (name, x, low) in checks {
             if !(low..=max).contains(&x) {
                 return Err(CoreError::OutOfRange {
-                    name: name.into(),
+                    name: format!("{section}.{name}"),
                     found: compact(x),
                     allowed: format!("a number in [{}, {max:e}]", compact(low)),
                 });
@@ -157,7 +162,7 @@ impl ScoreParams {
         }
         if self.f == GainFn::Log && self.threshold <= 0.0 {
             return Err(CoreError::OutOfRange {
-                name: "score.threshold".into(),
+                name: format!("{section}.threshold"),
                 found: compact(self.threshold),
                 allowed: "> 0 when f = \"log\"".into(),
             });

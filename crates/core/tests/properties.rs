@@ -137,8 +137,8 @@ fn weights_and_score_parameters_are_bounded_so_totals_stay_finite() {
     let err = Weights::new(&[vec![1e60, 1.0]], Some(&[1e60])).unwrap_err();
     let err = err.to_string();
     assert!(
-        err.starts_with("factor_weights[0] × weights of factor 0 = 9.99")
-            && err.ends_with("e119 is out of range, allowed: at most 1e100"),
+        err.starts_with("weights × factor_weights: factor 0, value 0 = 1e60 × 1e60 = 9.99")
+            && err.contains("e119 is out of range, allowed: at most 1e100"),
         "{err}"
     );
     Weights::new(&[vec![1e50, 1.0]], Some(&[1e49])).unwrap();
