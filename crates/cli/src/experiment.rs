@@ -311,6 +311,26 @@ impl Outputs {
     }
 }
 
+/// The files of a results folder that only `run` writes; `learn` into the same folder
+/// removes them, so that the folder never mixes the two commands' results.
+pub const RUN_ONLY_FILES: [&str; 5] = [
+    "episodes.csv",
+    "table.md",
+    "table.csv",
+    "table.svg",
+    "table.png",
+];
+
+/// The files of a results folder that only `learn` writes; `run` removes them.
+pub const LEARN_ONLY_FILES: [&str; 6] = [
+    "curves.csv",
+    "curves.svg",
+    "curves.png",
+    "by_type.csv",
+    "by_type.svg",
+    "by_type.png",
+];
+
 /// Removes a file left by an earlier run that this run does not write.
 pub fn remove_stale(path: &Path) -> Result<()> {
     match std::fs::remove_file(path) {
@@ -455,6 +475,10 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
         &csv_path,
         crate::write_atomically(&csv_path, csv.as_bytes()),
     );
+    for f in LEARN_ONLY_FILES {
+        let path = dir.join(f);
+        written.keep(&path, remove_stale(&path));
+    }
     if let Some(e) = failure {
         // The finished trials' table (or, if the summary could not be written, no table),
         // so that every file in `dir` is of this run; the trial's failure is the error.

@@ -104,21 +104,22 @@ fn add_groups(
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn run_trial_in<D: Domain>(
-    make: &dyn Fn(u64) -> Result<D>,
-    exp: &Experiment,
-    row: &Row,
-    lc: &LearnConfig,
-    trial: usize,
-    seed: u64,
-) -> Result<TrialOut> {
-    let probe = make(trial_seed(seed, 1, 0))?;
+/// What a trial's agent is built from: the domain's factor sizes and the network's input.
+struct AgentShape {
+    sizes: Vec<usize>,
+    group_names: Vec<String>,
+    value_count: usize,
+    belief_len: usize,
+    agent_config: infogive_learn::agent::AgentConfig,
+}
+
+/// The agent's shape on `probe`'s factors, checked against the network limits (bad input
+/// when the domain's input makes the network too big, or factors cannot be folded).
+fn agent_shape<D: Domain>(probe: &D, lc: &LearnConfig) -> Result<AgentShape> {
     let factors = probe.factors();
     let sizes: Vec<usize> = factors.iter().map(|f| f.values.len()).collect();
     let group_names = factors[0].values.clone();
     let value_count = sizes[0];
-    drop(probe);
     let belief_len: usize = sizes.iter().sum();
     let mut agent_config = lc.agent.clone();
     if agent_config.fold_values.is_some() {
@@ -133,6 +134,51 @@ fn run_trial_in<D: Domain>(
         + usize::from(agent_config.given_bit)
         + usize::from(agent_config.history);
     crate::learn_config::check_network_size(&agent_config.mlp, input_width)?;
+    Ok(AgentShape {
+        sizes,
+        group_names,
+        value_count,
+        belief_len,
+        agent_config,
+    })
+}
+
+/// Builds trial 0's first domain and checks the agent's shape on it, so that a config whose
+/// domain cannot be built, or whose network would be too big for it, is rejected before any
+/// file is touched.
+pub fn check_learn(exp: &Experiment, lc: &LearnConfig) -> Result<()> {
+    let row = &exp.rows[0];
+    let world = trial_seed(trial_seed(exp.seed, 0, 0), 1, 0);
+    match &row.domain {
+        DomainSpec::Grid(g) => {
+            agent_shape(&GridDomain::new(g.clone(), world).map_err(bad_input)?, lc)?;
+        }
+        DomainSpec::Zones(z) => {
+            agent_shape(
+                &ZonesDomain::new((**z).clone(), world).map_err(bad_input)?,
+                lc,
+            )?;
+        }
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_trial_in<D: Domain>(
+    make: &dyn Fn(u64) -> Result<D>,
+    exp: &Experiment,
+    row: &Row,
+    lc: &LearnConfig,
+    trial: usize,
+    seed: u64,
+) -> Result<TrialOut> {
+    let AgentShape {
+        sizes,
+        group_names,
+        value_count,
+        belief_len,
+        agent_config,
+    } = agent_shape(&make(trial_seed(seed, 1, 0))?, lc)?;
     let mut agent =
         LearningAgent::new(belief_len, &agent_config, trial_seed(seed, 2, 0)).map_err(bad_input)?;
     let config = EpisodeConfig {
@@ -338,6 +384,7 @@ pub fn run_learn(config: &Path, out: Option<PathBuf>, threads: Option<usize>) ->
     let exp =
         Experiment::from_raw(raw, &stem).with_context(|| format!("in {}", config.display()))?;
     let lc = LearnConfig::from_table(learn, &exp.rows[0])
+        .and_then(|lc| check_learn(&exp, &lc).map(|()| lc))
         .with_context(|| format!("in {}", config.display()))?;
     let dir = crate::config::out_dir(out, &exp.name)?;
     crate::install_ctrlc();
@@ -453,8 +500,12 @@ fn write_outputs(
     failure: Option<String>,
 ) -> Result<LearnSummary> {
     let mut first_error: Option<anyhow::Error> = None;
-    let mut keep = |r: Result<()>| {
+    // A file that could not be written is removed, not left over from an earlier run.
+    let mut keep = |paths: &[&Path], r: Result<()>| {
         if let Err(e) = r {
+            for path in paths {
+                crate::experiment::remove_stale(path).ok();
+            }
             first_error.get_or_insert(e);
         }
     };
@@ -477,10 +528,11 @@ fn write_outputs(
             p.steps
         ));
     }
-    keep(crate::write_atomically(
-        &dir.join("curves.csv"),
-        csv.as_bytes(),
-    ));
+    let curves_csv = dir.join("curves.csv");
+    keep(
+        &[&curves_csv],
+        crate::write_atomically(&curves_csv, csv.as_bytes()),
+    );
 
     // by_type.csv
     let row = &exp.rows[0];
@@ -527,10 +579,11 @@ fn write_outputs(
             oracle: om,
         });
     }
-    keep(crate::write_atomically(
-        &dir.join("by_type.csv"),
-        by_type.as_bytes(),
-    ));
+    let by_type_csv = dir.join("by_type.csv");
+    keep(
+        &[&by_type_csv],
+        crate::write_atomically(&by_type_csv, by_type.as_bytes()),
+    );
 
     // summary.json
     let means = episode_means(&points, lc.episodes);
@@ -582,10 +635,14 @@ fn write_outputs(
         changes,
         runtime_s: started.elapsed().as_secs_f64(),
     };
-    keep(crate::write_atomically(
-        &dir.join("summary.json"),
-        (serde_json::to_string_pretty(&summary)? + "\n").as_bytes(),
-    ));
+    let summary_json = dir.join("summary.json");
+    keep(
+        &[&summary_json],
+        crate::write_atomically(
+            &summary_json,
+            (serde_json::to_string_pretty(&summary)? + "\n").as_bytes(),
+        ),
+    );
 
     // Plots.
     let bands = Band::of(&points, lc.episodes);
@@ -598,29 +655,37 @@ fn write_outputs(
         row.domain.n_m().1,
         trials.len()
     );
-    keep(curves::draw_curves(
-        &bands,
-        &change_eps,
-        &title,
-        &dir.join("curves.svg"),
-        &dir.join("curves.png"),
-    ));
-    keep(curves::draw_by_type(
-        &bars,
-        &format!(
-            "{}: mean score of given information by {group_word}",
-            exp.name
+    let (curves_svg, curves_png) = (dir.join("curves.svg"), dir.join("curves.png"));
+    keep(
+        &[&curves_svg, &curves_png],
+        curves::draw_curves(&bands, &change_eps, &title, &curves_svg, &curves_png),
+    );
+    let (by_type_svg, by_type_png) = (dir.join("by_type.svg"), dir.join("by_type.png"));
+    keep(
+        &[&by_type_svg, &by_type_png],
+        curves::draw_by_type(
+            &bars,
+            &format!(
+                "{}: mean score of given information by {group_word}",
+                exp.name
+            ),
+            &by_type_svg,
+            &by_type_png,
         ),
-        &dir.join("by_type.svg"),
-        &dir.join("by_type.png"),
-    ));
+    );
 
     // log.mcap (written to log.mcap.tmp, renamed on `finish`).
+    let log_mcap = dir.join("log.mcap");
     if exp.log.mcap {
-        keep(write_log(trials, &dir.join("log.mcap")));
+        keep(&[&log_mcap], write_log(trials, &log_mcap));
     } else {
         // An earlier run's log would pose as this run's.
-        keep(crate::experiment::remove_stale(&dir.join("log.mcap")));
+        keep(&[], crate::experiment::remove_stale(&log_mcap));
+    }
+    // `run`'s own files, if `dir` held a run, would pose as this learn's.
+    for f in crate::experiment::RUN_ONLY_FILES {
+        let path = dir.join(f);
+        keep(&[], crate::experiment::remove_stale(&path));
     }
     match first_error {
         Some(e) => Err(e),

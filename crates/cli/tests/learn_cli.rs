@@ -1,7 +1,8 @@
 //! `infogive learn` end to end on a tiny config: outputs, the MCAP's training messages,
 //! determinism across thread counts, bad `[learn]` keys exiting with code 2 (networks too
 //! big for memory among them, preference changes named by their place in the file), and
-//! a failing trial keeping the finished trials' results.
+//! a failing trial keeping the finished trials' results, and `run` and `learn` into one
+//! folder leaving only the last command's files.
 
 use std::path::Path;
 
@@ -117,6 +118,53 @@ fn learn_writes_curves_plots_summary_and_a_log_with_training() {
         std::fs::read(out1.join("by_type.csv")).unwrap(),
         std::fs::read(out2.join("by_type.csv")).unwrap()
     );
+}
+
+/// The files only `infogive run` writes into a results folder.
+const RUN_ONLY: [&str; 5] = [
+    "episodes.csv",
+    "table.md",
+    "table.csv",
+    "table.svg",
+    "table.png",
+];
+
+#[test]
+fn run_and_learn_into_one_folder_never_mix_their_files() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("tiny.toml");
+    std::fs::write(&cfg, TINY).unwrap();
+    let out = tmp.path().join("shared");
+    let run_cmd = |cmd: &str| {
+        infogive_cli::main_with_args([
+            "infogive",
+            cmd,
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--threads",
+            "1",
+        ])
+    };
+    assert_eq!(run_cmd("run"), 0);
+    // The tiny config's grid has no paper row, so `run` writes no table plot.
+    for f in &RUN_ONLY[..3] {
+        assert!(out.join(f).is_file(), "run wrote no {f}");
+    }
+    assert_eq!(run_cmd("learn"), 0);
+    for f in RUN_ONLY {
+        assert!(!out.join(f).exists(), "learn left run's {f}");
+    }
+    for f in OUTPUTS {
+        assert!(out.join(f).is_file(), "learn wrote no {f}");
+    }
+    assert_eq!(run_cmd("run"), 0);
+    for f in &OUTPUTS[..6] {
+        assert!(!out.join(f).exists(), "run left learn's {f}");
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert!(summary["rows"].is_array(), "summary.json is run's");
 }
 
 #[test]
@@ -346,9 +394,16 @@ fn networks_too_big_for_memory_are_bad_input() {
         }
         let cfg = tmp.path().join(format!("big{i}.toml"));
         std::fs::write(&cfg, text).unwrap();
-        let (code, err) = run_bin(&cfg, &tmp.path().join(format!("out{i}")));
+        let out = tmp.path().join(format!("out{i}"));
+        let (code, err) = run_bin(&cfg, &out);
         assert_eq!(code, 2, "{mlp}: {err}");
         assert!(err.contains(message), "{mlp}: {err}");
+        // Checked with the config, before any file is touched: the error names the file.
+        assert!(
+            err.contains(&format!("in {}", cfg.display())),
+            "{mlp}: {err}"
+        );
+        assert!(!out.exists(), "{mlp}: the results folder was created");
     }
 }
 
