@@ -4,6 +4,7 @@
 //! a failing trial keeping the finished trials' results, and `run` and `learn` into one
 //! folder leaving only the last command's files.
 
+use infogive_cli::experiment::{LEARN_ONLY_FILES, RUN_ONLY_FILES};
 use std::path::Path;
 
 const TINY: &str = r#"
@@ -38,22 +39,21 @@ weights = [1.0, 1.0, 10.0, 100.0, 0.0]
 epsilon = 0.5
 "#;
 
-/// Every file `learn` writes into its folder.
-const OUTPUTS: [&str; 8] = [
-    "curves.csv",
-    "curves.svg",
-    "curves.png",
-    "by_type.csv",
-    "by_type.svg",
-    "by_type.png",
-    "summary.json",
-    "log.mcap",
-];
+/// Every file `learn` writes into its folder: its own, then the two `run` writes too.
+fn outputs() -> impl Iterator<Item = &'static str> {
+    LEARN_ONLY_FILES
+        .into_iter()
+        .chain(["summary.json", "log.mcap"])
+}
 
 fn run(cfg: &Path, out: &Path, threads: &str) -> i32 {
+    command("learn", cfg, out, threads)
+}
+
+fn command(name: &str, cfg: &Path, out: &Path, threads: &str) -> i32 {
     infogive_cli::main_with_args([
         "infogive",
-        "learn",
+        name,
         cfg.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
@@ -69,7 +69,7 @@ fn learn_writes_curves_plots_summary_and_a_log_with_training() {
     std::fs::write(&cfg, TINY).unwrap();
     let out1 = tmp.path().join("one");
     assert_eq!(run(&cfg, &out1, "1"), 0);
-    for f in OUTPUTS {
+    for f in outputs() {
         assert!(out1.join(f).is_file(), "{f} missing");
     }
     let curves = std::fs::read_to_string(out1.join("curves.csv")).unwrap();
@@ -120,46 +120,27 @@ fn learn_writes_curves_plots_summary_and_a_log_with_training() {
     );
 }
 
-/// The files only `infogive run` writes into a results folder.
-const RUN_ONLY: [&str; 5] = [
-    "episodes.csv",
-    "table.md",
-    "table.csv",
-    "table.svg",
-    "table.png",
-];
-
 #[test]
 fn run_and_learn_into_one_folder_never_mix_their_files() {
     let tmp = tempfile::tempdir().unwrap();
     let cfg = tmp.path().join("tiny.toml");
     std::fs::write(&cfg, TINY).unwrap();
     let out = tmp.path().join("shared");
-    let run_cmd = |cmd: &str| {
-        infogive_cli::main_with_args([
-            "infogive",
-            cmd,
-            cfg.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--threads",
-            "1",
-        ])
-    };
+    let run_cmd = |name: &str| command(name, &cfg, &out, "1");
     assert_eq!(run_cmd("run"), 0);
     // The tiny config's grid has no paper row, so `run` writes no table plot.
-    for f in &RUN_ONLY[..3] {
+    for f in &RUN_ONLY_FILES[..3] {
         assert!(out.join(f).is_file(), "run wrote no {f}");
     }
     assert_eq!(run_cmd("learn"), 0);
-    for f in RUN_ONLY {
+    for f in RUN_ONLY_FILES {
         assert!(!out.join(f).exists(), "learn left run's {f}");
     }
-    for f in OUTPUTS {
+    for f in outputs() {
         assert!(out.join(f).is_file(), "learn wrote no {f}");
     }
     assert_eq!(run_cmd("run"), 0);
-    for f in &OUTPUTS[..6] {
+    for f in LEARN_ONLY_FILES {
         assert!(!out.join(f).exists(), "run left learn's {f}");
     }
     let summary: serde_json::Value =
@@ -257,7 +238,7 @@ fn trials_in(dir: &Path) -> Vec<String> {
 }
 
 fn assert_whole_outputs(dir: &Path) {
-    for f in OUTPUTS {
+    for f in outputs() {
         assert!(dir.join(f).is_file(), "{f} missing");
     }
     for e in std::fs::read_dir(dir).unwrap() {
