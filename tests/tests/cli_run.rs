@@ -444,6 +444,75 @@ fn a_log_that_cannot_be_written_loses_the_log_not_the_trials() {
 }
 
 #[test]
+fn a_log_that_cannot_be_created_loses_the_log_not_the_trials() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path(), "small.toml", SMALL_GRID);
+    let out = tmp.path().join("out");
+    assert_eq!(cli(&["run", &cfg, "--out", out.to_str().unwrap()]), 0);
+    // A folder where the log's temporary should go: the log cannot even be opened.
+    std::fs::create_dir(out.join("log.mcap.tmp")).unwrap();
+    assert_eq!(
+        cli(&["run", &cfg, "--out", out.to_str().unwrap(), "--seed", "7"]),
+        1
+    );
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["seed"], 7, "the trials ran and were written");
+    assert!(out.join("table.md").is_file() && out.join("episodes.csv").is_file());
+    assert!(
+        !out.join("log.mcap").exists(),
+        "an earlier run's log poses as this run's"
+    );
+}
+
+#[test]
+fn a_table_file_that_cannot_be_written_loses_only_itself() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path(), "small.toml", SMALL_GRID);
+    for (blocked, lost) in [
+        ("table.md.tmp", "table.md"),
+        ("table.csv.tmp", "table.csv"),
+        ("summary.json.tmp", "summary.json"),
+    ] {
+        let out = tmp.path().join(lost);
+        assert_eq!(cli(&["run", &cfg, "--out", out.to_str().unwrap()]), 0);
+        let earlier = std::fs::read(out.join("table.md")).unwrap();
+        std::fs::create_dir(out.join(blocked)).unwrap();
+        let args = ["run", &cfg, "--out", out.to_str().unwrap(), "--seed", "7"];
+        assert_eq!(cli(&args), 1, "{blocked}");
+        assert!(
+            !out.join(lost).exists(),
+            "{blocked}: an earlier {lost} was left"
+        );
+        for f in ["summary.json", "episodes.csv", "table.md", "table.csv"] {
+            if f != lost {
+                assert!(out.join(f).is_file(), "{blocked}: {f} was not written");
+            }
+        }
+        if lost != "table.md" {
+            assert_ne!(
+                std::fs::read(out.join("table.md")).unwrap(),
+                earlier,
+                "{blocked}: table.md is the earlier run's"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_run_that_fails_before_any_trial_finishes_creates_no_folder() {
+    let tmp = tempfile::tempdir().unwrap();
+    let failing = SMALL_GRID.replace(
+        "[log]",
+        "[planner]\nmode = \"exact\"\nmax_nodes = 1\n\n[log]",
+    );
+    let bad = write_config(tmp.path(), "failing.toml", &failing);
+    let out = tmp.path().join("new");
+    assert_ne!(cli(&["run", &bad, "--out", out.to_str().unwrap()]), 0);
+    assert!(!out.exists(), "an empty results folder was left");
+}
+
+#[test]
 fn rows_without_finished_trials_show_no_numbers_in_the_table() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();

@@ -241,7 +241,8 @@ pub fn episode_line(exp: &Experiment, t: &TrialResult) -> String {
 }
 
 /// Makes sure `dir` exists and can be written, before any work starts.
-pub fn prepare_out_dir(dir: &Path) -> Result<()> {
+pub fn prepare_out_dir(dir: &Path) -> Result<bool> {
+    let created = !dir.exists();
     std::fs::create_dir_all(dir).map_err(|e| {
         bad_input(format!(
             "output folder {} cannot be created: {e}",
@@ -256,7 +257,7 @@ pub fn prepare_out_dir(dir: &Path) -> Result<()> {
         ))
     })?;
     std::fs::remove_file(&probe).ok();
-    Ok(())
+    Ok(created)
 }
 
 /// Builds each row's domain for its first trial before anything is written, so that a
@@ -298,16 +299,28 @@ impl Outputs {
         }
     }
 
-    /// The table of the finished trials (its Markdown), or none of an earlier run's
-    /// table files.
-    fn table(&mut self, dir: &Path) -> String {
-        crate::table::table(dir).unwrap_or_else(|e| {
-            for f in ["table.md", "table.csv", "table.svg", "table.png"] {
-                remove_stale(&dir.join(f)).ok();
+    /// The table of the finished trials (its Markdown), rendered from `summary` itself,
+    /// so that it does not depend on `summary.json` having been written; each table file is
+    /// kept or removed on its own.
+    fn table(&mut self, dir: &Path, summary: &RunSummary) -> String {
+        let rendered = serde_json::to_value(summary)
+            .map_err(anyhow::Error::from)
+            .and_then(|value| crate::table::render(&value, &dir.join("summary.json")));
+        match rendered {
+            Ok(table) => {
+                for (path, outcome) in crate::table::write(dir, &table) {
+                    self.keep(&path, outcome);
+                }
+                table.md
             }
-            self.first_error.get_or_insert(e);
-            String::new()
-        })
+            Err(e) => {
+                for f in ["table.md", "table.csv", "table.svg", "table.png"] {
+                    remove_stale(&dir.join(f)).ok();
+                }
+                self.first_error.get_or_insert(e);
+                String::new()
+            }
+        }
     }
 }
 
@@ -358,7 +371,7 @@ pub struct RunOutput {
 /// in (row, trial) order, so outputs do not depend on the thread count.
 pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
     check_domains(exp)?;
-    prepare_out_dir(dir)?;
+    let created = prepare_out_dir(dir)?;
     let jobs: Vec<(usize, usize)> = (0..exp.rows.len())
         .flat_map(|r| (0..exp.trials).map(move |t| (r, t)))
         .collect();
@@ -378,15 +391,18 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
     if scene.is_some() {
         topics.push(Topic::Scene);
     }
+    let mut log_error: Option<anyhow::Error> = None;
+    // A log that cannot be created is lost alone: the trials still run and are written.
     let mut log = if exp.log.mcap {
-        Some(LogWriter::create(&dir.join("log.mcap"), &topics, scene)?)
+        LogWriter::create(&dir.join("log.mcap"), &topics, scene)
+            .map_err(|e| log_error.get_or_insert(e))
+            .ok()
     } else {
         None
     };
     let chunk = (rayon::current_num_threads() * 4).max(4);
     let mut results: Vec<TrialResult> = Vec::with_capacity(jobs.len());
     let mut failure = None;
-    let mut log_error: Option<anyhow::Error> = None;
     for group in jobs.chunks(chunk) {
         if CANCELLED.load(Ordering::SeqCst) {
             break;
@@ -431,9 +447,13 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
     bar.finish_and_clear();
     let cancelled = CANCELLED.load(Ordering::SeqCst);
     if results.is_empty() && (failure.is_some() || cancelled) {
-        // Nothing finished: an earlier run's results in `dir` stay as they were.
+        // Nothing finished: an earlier run's results in `dir` stay as they were, and a
+        // folder this run created goes again.
         if let Some(log) = log {
             log.abandon();
+        }
+        if created {
+            std::fs::remove_dir(dir).ok();
         }
         return Err(failure.unwrap_or_else(|| {
             anyhow::anyhow!(
@@ -482,7 +502,7 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
     if let Some(e) = failure {
         // The finished trials' table (or, if the summary could not be written, no table),
         // so that every file in `dir` is of this run; the trial's failure is the error.
-        written.table(dir);
+        written.table(dir, &summary);
         eprintln!(
             "the {} finished trials of {} are in {}",
             results.len(),
@@ -494,7 +514,7 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
         }
         return Err(e);
     }
-    let table = written.table(dir);
+    let table = written.table(dir, &summary);
     if let Some(e) = written.first_error {
         return Err(e);
     }

@@ -432,7 +432,7 @@ pub fn run_learn(config: &Path, out: Option<PathBuf>, threads: Option<usize>) ->
 /// and a rename), then the first failure is returned, or the summary says `cancelled`.
 /// When no trial finished, nothing is written and the folder keeps what it held.
 pub fn learn_experiment(exp: &Experiment, lc: &LearnConfig, dir: &Path) -> Result<LearnSummary> {
-    prepare_out_dir(dir)?;
+    let created = prepare_out_dir(dir)?;
     let started = std::time::Instant::now();
     let failed = AtomicBool::new(false);
     let outcomes: Vec<Option<Result<TrialOut>>> = (0..lc.trials)
@@ -460,6 +460,11 @@ pub fn learn_experiment(exp: &Experiment, lc: &LearnConfig, dir: &Path) -> Resul
     }
     let cancelled = CANCELLED.load(Ordering::SeqCst);
     if trials.is_empty() {
+        // Nothing finished: an earlier run's results stay as they were, and a folder this
+        // run created goes again.
+        if created {
+            std::fs::remove_dir(dir).ok();
+        }
         return Err(failure.unwrap_or_else(|| {
             anyhow!(
                 "interrupted before any trial finished: nothing was written to {}",

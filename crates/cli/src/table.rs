@@ -36,7 +36,8 @@ pub fn paper_row(domain: &str, n: usize, m: usize, f: &str) -> Option<(f64, f64,
 }
 
 /// Renders `summary.json` of a results folder as Markdown and CSV (our numbers beside the
-/// paper's), writes `table.md` and `table.csv` there, and returns the Markdown.
+/// paper's), writes `table.md`, `table.csv` and the plot there (see [`write`]), and returns
+/// the Markdown.
 pub fn table(dir: &Path) -> Result<String> {
     let path = dir.join("summary.json");
     let text = std::fs::read_to_string(&path).map_err(|e| {
@@ -47,6 +48,57 @@ pub fn table(dir: &Path) -> Result<String> {
     })?;
     let summary: Value =
         serde_json::from_str(&text).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+    let rendered = render(&summary, &path)?;
+    for (_, outcome) in write(dir, &rendered) {
+        outcome?;
+    }
+    Ok(rendered.md)
+}
+
+/// Table 1 of a run, rendered: the Markdown, the CSV and the plot's rows.
+pub struct Rendered {
+    /// `table.md`.
+    pub md: String,
+    csv: String,
+    plot_rows: Vec<crate::table_plot::PlotRow>,
+    title: String,
+}
+
+/// Writes `table.md`, `table.csv` and the plot (`table.svg`, `table.png`; without rows of
+/// the paper's an earlier plot is removed instead). Each is tried whatever happened to the
+/// others, and one that could not be written is removed rather than left from an earlier
+/// run. Returns each file's outcome.
+pub fn write(dir: &Path, table: &Rendered) -> Vec<(std::path::PathBuf, Result<()>)> {
+    let (svg, png) = (dir.join("table.svg"), dir.join("table.png"));
+    let plot = if table.plot_rows.is_empty() {
+        // No row has a paper counterpart: an earlier run's plot would pose as this one's.
+        crate::experiment::remove_stale(&svg).and_then(|()| crate::experiment::remove_stale(&png))
+    } else {
+        crate::table_plot::draw_table(&table.plot_rows, &table.title, &svg, &png)
+    };
+    let md = dir.join("table.md");
+    let md_outcome = crate::write_atomically(&md, table.md.as_bytes());
+    let csv = dir.join("table.csv");
+    let csv_outcome = crate::write_atomically(&csv, table.csv.as_bytes());
+    let mut outcomes = Vec::new();
+    if plot.is_err() {
+        crate::experiment::remove_stale(&png).ok();
+        outcomes.push((svg, plot));
+    } else {
+        outcomes.push((svg, Ok(())));
+    }
+    outcomes.push((md, md_outcome));
+    outcomes.push((csv, csv_outcome));
+    for (path, outcome) in &outcomes {
+        if outcome.is_err() {
+            crate::experiment::remove_stale(path).ok();
+        }
+    }
+    outcomes
+}
+
+/// Renders a run's summary (as `summary.json` holds it; `path` names it in errors).
+pub fn render(summary: &Value, path: &Path) -> Result<Rendered> {
     let rows = summary["rows"]
         .as_array()
         .ok_or_else(|| bad_input(format!("{}: no \"rows\" list", path.display())))?;
@@ -127,16 +179,13 @@ pub fn table(dir: &Path) -> Result<String> {
             }
         }
     }
-    let (svg, png) = (dir.join("table.svg"), dir.join("table.png"));
-    if plot_rows.is_empty() {
-        // No row has a paper counterpart: an earlier run's plot would pose as this one's.
-        crate::experiment::remove_stale(&svg)?;
-        crate::experiment::remove_stale(&png)?;
-    } else {
-        let title = summary["experiment"].as_str().unwrap_or("Table 1");
-        crate::table_plot::draw_table(&plot_rows, title, &svg, &png)?;
-    }
-    crate::write_atomically(&dir.join("table.md"), md.as_bytes())?;
-    crate::write_atomically(&dir.join("table.csv"), csv.as_bytes())?;
-    Ok(md)
+    Ok(Rendered {
+        md,
+        csv,
+        plot_rows,
+        title: summary["experiment"]
+            .as_str()
+            .unwrap_or("Table 1")
+            .to_string(),
+    })
 }
