@@ -15,10 +15,9 @@ use serde::Deserialize;
 pub const MAX_TRIALS: usize = 100_000;
 /// The largest step cap.
 pub const MAX_STEP_CAP: usize = 1_000_000;
-/// The most candidate edges a layer may hold: nodes kept (the beam, or exact mode's node
-/// limit) × (informations + null). About 70 bytes each in pruned mode (2.4 GB at this
-/// bound) and up to 240 in exact mode, whose node limit is a ceiling rarely reached.
-pub const MAX_LAYER_CANDIDATES: usize = 1 << 25;
+/// The most candidate edges a layer may hold, the core's bound: a config's beam or node limit
+/// × (informations + null) stays within it, so no layer can fail on it.
+pub use infogive_core::planner::MAX_LAYER_CANDIDATES;
 /// The longest experiment name; names are folder names under `results/`.
 pub const MAX_NAME_LEN: usize = 100;
 

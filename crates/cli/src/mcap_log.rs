@@ -1,5 +1,5 @@
 //! The MCAP writer: JSON messages on JSON-Schema channels, zstd chunks, indexes and a
-//! summary (DESIGN.md's log contract). It writes to `log.mcap.tmp` and renames to
+//! summary (the log contract, docs/LOG_FORMAT.md). It writes to `log.mcap.tmp` and renames to
 //! `log.mcap` when finished, so a log that stands under its real name is always whole.
 
 use crate::records::{LogMessage, STEP_NS, Topic};

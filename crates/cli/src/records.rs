@@ -1,4 +1,4 @@
-//! The log contract's messages (DESIGN.md, docs/LOG_FORMAT.md) and the observer that
+//! The log contract's messages (docs/LOG_FORMAT.md) and the observer that
 //! turns the runner's records into them.
 
 use crate::config::{HumanSpec, LogConfig};

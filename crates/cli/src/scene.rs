@@ -1,7 +1,7 @@
 //! 3D scenes of the zones domain as Foxglove `foxglove.SceneUpdate` messages, so an MCAP log
 //! opens in Foxglove's 3D panel and replays the episode.
 //!
-//! The log contract (DESIGN.md, "MCAP log contract") writes JSON messages on channels whose
+//! The log contract (docs/LOG_FORMAT.md) writes JSON messages on channels whose
 //! schemas are JSON Schema. Foxglove's well-known schemas ship in that form in the npm package
 //! `@foxglove/schemas` (MIT); `schemas/foxglove.SceneUpdate.json` is its `SceneUpdate`
 //! schema, vendored unchanged (see `schemas/LICENSE`), and [`scene_schema_json`] returns it

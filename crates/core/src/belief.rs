@@ -6,16 +6,54 @@ use serde::{Deserialize, Serialize};
 /// How far a factor's sum may stray from 1 before construction rejects it.
 pub const NORMALIZATION_TOLERANCE: f64 = 1e-6;
 
+/// The most entries a layout may hold over all its factors (2^28: a belief of it takes
+/// 2 GiB), so that no layout asks for more memory than a belief can have.
+pub const MAX_LAYOUT_LEN: usize = 1 << 28;
+
 /// The shape of a factored belief: how many values each factor has.
 ///
 /// Offsets are cumulative, so factor `k` occupies `offsets[k]..offsets[k + 1]` in the flat array.
+/// Deserializing checks the offsets as [`Layout::new`] checks sizes.
 #[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(try_from = "RawLayout")]
 pub struct Layout {
     offsets: Vec<usize>,
 }
 
+/// A layout as serialized, before its offsets are checked.
+#[derive(Deserialize)]
+struct RawLayout {
+    offsets: Vec<usize>,
+}
+
+impl TryFrom<RawLayout> for Layout {
+    type Error = CoreError;
+
+    fn try_from(raw: RawLayout) -> Result<Self> {
+        if raw.offsets.first() != Some(&0) {
+            return Err(CoreError::Shape {
+                what: "layout".into(),
+                detail: format!("offsets {:?} must start at 0", raw.offsets),
+            });
+        }
+        let sizes: Vec<usize> = raw
+            .offsets
+            .windows(2)
+            .map(|w| w[1].saturating_sub(w[0]))
+            .collect();
+        if raw.offsets.windows(2).any(|w| w[1] < w[0]) {
+            return Err(CoreError::Shape {
+                what: "layout".into(),
+                detail: format!("offsets {:?} must not decrease", raw.offsets),
+            });
+        }
+        Self::new(&sizes)
+    }
+}
+
 impl Layout {
-    /// A layout from factor sizes; every factor must have at least one value.
+    /// A layout from factor sizes; every factor must have at least one value, and all of
+    /// them together at most [`MAX_LAYOUT_LEN`].
     pub fn new(sizes: &[usize]) -> Result<Self> {
         if sizes.is_empty() {
             return Err(CoreError::Shape {
@@ -23,7 +61,7 @@ impl Layout {
                 detail: "a belief needs at least one factor".into(),
             });
         }
-        let mut offsets = Vec::with_capacity(sizes.len() + 1);
+        let mut offsets: Vec<usize> = Vec::with_capacity(sizes.len() + 1);
         offsets.push(0);
         for (k, &n) in sizes.iter().enumerate() {
             if n == 0 {
@@ -32,7 +70,18 @@ impl Layout {
                     detail: format!("factor {k} has no values"),
                 });
             }
-            offsets.push(offsets[k] + n);
+            match offsets[k].checked_add(n) {
+                Some(end) if end <= MAX_LAYOUT_LEN => offsets.push(end),
+                _ => {
+                    return Err(CoreError::Shape {
+                        what: "layout".into(),
+                        detail: format!(
+                            "factor {k} of {n} values brings the layout past \
+                             {MAX_LAYOUT_LEN} values, allowed: at most {MAX_LAYOUT_LEN} in all"
+                        ),
+                    });
+                }
+            }
         }
         Ok(Self { offsets })
     }

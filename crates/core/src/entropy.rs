@@ -165,10 +165,15 @@ pub fn weighted_entropy_of(p: &[f64], w: &[f64]) -> f64 {
 
 /// Weighted entropy of a factored belief: Σ_k v_k S_{w_k}(B\[k\]).
 ///
-/// The belief must have the weights' layout (checked in debug builds; callers that accept
-/// user input check it once with [`Weights::check_layout`]).
+/// # Panics
+/// If the belief is not on the weights' layout (callers that accept user input check it
+/// once with [`Weights::check_layout`]).
 pub fn weighted_entropy(belief: &FactoredBelief, weights: &Weights) -> f64 {
-    debug_assert_eq!(belief.layout(), weights.layout());
+    assert_eq!(
+        belief.layout(),
+        weights.layout(),
+        "weighted_entropy: belief and weights layouts"
+    );
     (0..belief.num_factors())
         .map(|k| {
             weights.factor_weight(k) * weighted_entropy_of(belief.factor(k), weights.factor(k))

@@ -62,13 +62,29 @@ pub enum CoreError {
     },
     /// The exact planner would exceed its node limit.
     #[error(
-        "exact search exceeded max_nodes = {limit} at timestep {t}; use mode = \"pruned\" or raise the limit"
+        "exact search exceeded max_nodes = {limit} at timestep {t}; use mode = \"pruned\", or a larger max_nodes where the memory bound allows one"
     )]
     NodeLimit {
         /// The limit.
         limit: usize,
         /// The layer where it was exceeded.
         t: usize,
+    },
+    /// A layer whose candidate edges would take more memory than
+    /// [`MAX_LAYER_CANDIDATES`](crate::planner::MAX_LAYER_CANDIDATES) allows.
+    #[error(
+        "timestep {t}: {nodes} nodes × {edges} candidate edges each is {}, allowed: at most {allowed} a layer (memory); use a smaller beam_width or max_nodes, or fewer informations",
+        .nodes.saturating_mul(*.edges)
+    )]
+    LayerTooLarge {
+        /// The layer being expanded.
+        t: usize,
+        /// Its nodes.
+        nodes: usize,
+        /// Candidate edges a node (informations + null).
+        edges: usize,
+        /// The bound on nodes × edges.
+        allowed: usize,
     },
     /// A domain reported an error (invalid action, ...).
     #[error("domain: {0}")]

@@ -31,7 +31,7 @@ pub trait ForwardModel: Send + Sync {
     }
 }
 
-/// DESIGN.md's T_H: a value stays with probability 1 − ε and moves to each of the other
+/// The design notes' T_H: a value stays with probability 1 − ε and moves to each of the other
 /// K − 1 values with probability ε/(K − 1): B̃(v) = (1 − ε)B(v) + ε(1 − B(v))/(K − 1).
 /// A factor with one value is left alone. The uniform belief is a fixed point.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -75,14 +75,36 @@ impl ForwardModel for SymmetricNoise {
     }
 }
 
+/// A marginal as Jeffrey's rule takes it: NaN is 0, the rest is clamped to [0, 1], and within
+/// [`IDENTITY_TOLERANCE`] of 0 or 1 it is 0 or 1. A marginal that is certain up to rounding
+/// (the sum of a normalized belief's other values can be 1 − 2⁻⁵³) then leaves no residue on
+/// the other side, which a later update would scale up to that side's whole mass.
+pub fn snap_marginal(q: f64) -> f64 {
+    if q.is_nan() || q <= IDENTITY_TOLERANCE {
+        0.0
+    } else if q >= 1.0 - IDENTITY_TOLERANCE {
+        1.0
+    } else {
+        q
+    }
+}
+
 /// Jeffrey's rule on one factor's distribution (already moved by T_H), in place.
 ///
 /// Where `holds[v]`: B'(v) = B̃(v)·q/B̃(i); elsewhere B'(v) = B̃(v)(1 − q)/(1 − B̃(i)).
-/// Edge rules: q is clamped to [0, 1]; if |q − B̃(i)| ≤ [`IDENTITY_TOLERANCE`] nothing changes;
-/// if a side has no mass (B̃(i) = 0 or 1) but q gives it some, that mass is spread uniformly
-/// over the side's values; a side with no mass that q gives none stays at 0 (0/0 = 0).
+/// Edge rules: q is taken through [`snap_marginal`]; if |q − B̃(i)| ≤ [`IDENTITY_TOLERANCE`]
+/// nothing changes; if a side has no mass (B̃(i) = 0 or 1, or a subnormal mass, whose
+/// reciprocal would overflow) but q gives it some, that mass is spread uniformly over the
+/// side's values; a side with no mass that q gives none is set to 0 (0/0 = 0).
+///
+/// # Panics
+/// If `holds` and `dist` differ in length.
 pub fn jeffrey_update(dist: &mut [f64], holds: &[bool], q: f64) {
-    debug_assert_eq!(dist.len(), holds.len());
+    assert_eq!(
+        dist.len(),
+        holds.len(),
+        "jeffrey_update: mask and factor lengths"
+    );
     if let Some(rules) = jeffrey_rules(dist, holds, q) {
         for (p, &h) in dist.iter_mut().zip(holds) {
             *p = rules.apply(h, *p);
@@ -106,7 +128,7 @@ pub(crate) fn jeffrey_into(src: &[f64], holds: &[bool], q: f64, dst: &mut [f64])
 
 /// Each side's rule for Jeffrey's rule with marginal `q`, or `None` when it is the identity.
 fn jeffrey_rules(dist: &[f64], holds: &[bool], q: f64) -> Option<SideRules> {
-    let q = if q.is_nan() { 0.0 } else { q.clamp(0.0, 1.0) };
+    let q = snap_marginal(q);
     let mut m = 0.0;
     let mut rest = 0.0;
     let mut n_holds = 0usize;
@@ -151,7 +173,7 @@ enum SideRule {
 }
 
 fn side_rule(mass: f64, target: f64, count: usize) -> SideRule {
-    if mass > 0.0 {
+    if mass >= f64::MIN_POSITIVE {
         SideRule::Scale(target / mass)
     } else if target > 0.0 && count > 0 {
         SideRule::Spread(target / count as f64)
@@ -162,12 +184,34 @@ fn side_rule(mass: f64, target: f64, count: usize) -> SideRule {
 
 /// One full human step: T_H on every factor, then Jeffrey's rule with `(info, q)` if any.
 ///
-/// `info` must be valid for the belief's layout (checked by [`Information::check`]).
+/// # Panics
+/// If `info` is not valid for the belief's layout ([`Information::check`]) or `q` is not
+/// finite; [`try_human_update`] returns those as errors.
 pub fn human_update(
     forward: &dyn ForwardModel,
     before: &FactoredBelief,
     info: Option<(&Information, f64)>,
 ) -> FactoredBelief {
+    try_human_update(forward, before, info).unwrap_or_else(|e| panic!("human_update: {e}"))
+}
+
+/// [`human_update`], with an information that does not fit the belief, or a marginal that is
+/// not a finite number, as an error.
+pub fn try_human_update(
+    forward: &dyn ForwardModel,
+    before: &FactoredBelief,
+    info: Option<(&Information, f64)>,
+) -> Result<FactoredBelief> {
+    if let Some((info, q)) = info {
+        info.check(before.layout(), "information")?;
+        if !q.is_finite() {
+            return Err(CoreError::OutOfRange {
+                name: format!("marginal of {}", info.text),
+                found: q.to_string(),
+                allowed: "a finite number in [0, 1]".into(),
+            });
+        }
+    }
     let mut after = before.clone();
     forward.forward(&mut after);
     if let Some((info, q)) = info {
@@ -179,5 +223,5 @@ pub fn human_update(
         let range = layout.range(info.factor);
         jeffrey_update(&mut after.flat_mut()[range], &holds, q);
     }
-    after
+    Ok(after)
 }

@@ -41,14 +41,12 @@ impl Information {
         Self::new(factor, (0..size).filter(|&v| v != value).collect(), text)
     }
 
-    /// The marginal B(i) = Σ_{v ∈ values} B\[factor\](v).
+    /// The marginal B(i) = Σ_{v ∈ values} B\[factor\](v), through
+    /// [`snap_marginal`](crate::human::snap_marginal): in [0, 1], and exactly 0 or 1 within
+    /// rounding of them.
     pub fn marginal(&self, belief: &FactoredBelief) -> f64 {
         let dist = belief.factor(self.factor);
-        self.values
-            .iter()
-            .map(|&v| dist[v])
-            .sum::<f64>()
-            .clamp(0.0, 1.0)
+        crate::human::snap_marginal(self.values.iter().map(|&v| dist[v]).sum::<f64>())
     }
 
     /// Checks the fluent against a layout: factor in range, values in range, a proper,
@@ -71,6 +69,15 @@ impl Information {
                 detail: format!(
                     "value {v} is out of range for factor {}, allowed: 0..{size}",
                     self.factor
+                ),
+            });
+        }
+        if self.values.windows(2).any(|w| w[0] >= w[1]) {
+            return Err(CoreError::BadInformation {
+                what: what.into(),
+                detail: format!(
+                    "values {:?} must be sorted and distinct (Information::new sorts them)",
+                    self.values
                 ),
             });
         }
@@ -112,14 +119,15 @@ impl InfoSpace {
     }
 
     /// At(v, k) and NotAt(v, k) for every factor and every value in `values_of(k)`, using the
-    /// `name` callbacks for display text: the paper's spaces for both domains.
+    /// `name` callbacks for display text: the paper's spaces for both domains. A factor of
+    /// one value has nothing to tell and gets none.
     pub fn is_and_is_not(
         layout: &Layout,
         values_of: impl Fn(usize) -> Vec<usize>,
         mut name: impl FnMut(bool, usize, usize) -> String,
     ) -> Result<Self> {
         let mut infos = Vec::new();
-        for k in 0..layout.num_factors() {
+        for k in (0..layout.num_factors()).filter(|&k| layout.size(k) > 1) {
             for v in values_of(k) {
                 infos.push(Information::is_value(k, v, name(true, k, v)));
                 infos.push(Information::is_not_value(

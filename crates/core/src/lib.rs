@@ -57,7 +57,9 @@ pub mod prelude {
     pub use crate::domain::{Domain, FactorSpec, Outcome};
     pub use crate::entropy::{Weights, weighted_entropy, weighted_gain};
     pub use crate::error::{CoreError, Result};
-    pub use crate::human::{ForwardModel, SymmetricNoise, human_update, jeffrey_update};
+    pub use crate::human::{
+        ForwardModel, SymmetricNoise, human_update, jeffrey_update, try_human_update,
+    };
     pub use crate::info::{InfoSpace, Information};
     pub use crate::observer::{EpisodeSummary, NoObserver, Observer};
     pub use crate::planner::{InfoPlan, InfoPlanner, PlanMode, PlanProblem};

@@ -2,8 +2,9 @@
 
 use crate::belief::FactoredBelief;
 use crate::domain::Domain;
-use crate::error::Result;
-use crate::human::{ForwardModel, human_update};
+use crate::domain::FactorSpec;
+use crate::error::{CoreError, Result};
+use crate::human::{ForwardModel, try_human_update};
 use crate::info::InfoSpace;
 use crate::observer::{
     EpisodeStart, EpisodeSummary, Observer, PlanRecord, StepRecord, TrainRecord,
@@ -120,6 +121,7 @@ pub fn run_episode<D: Domain>(
 ) -> Result<EpisodeSummary> {
     let factors = domain.factors();
     let infos = domain.info_space().clone();
+    check_human(human, &factors, &infos)?;
     observer.episode_start(&EpisodeStart {
         domain: domain.name(),
         factors: &factors,
@@ -216,9 +218,19 @@ pub fn run_episode<D: Domain>(
         }
         let choice = agent.choose(planned, &infos);
         let agent_view = domain.human_facing(&belief);
+        if agent_view.layout() != human_belief.layout() {
+            return Err(CoreError::Shape {
+                what: format!("the domain's human-facing belief at step {t}"),
+                detail: format!(
+                    "factor sizes {:?} do not match the human's {:?}",
+                    agent_view.layout().sizes(),
+                    human_belief.layout().sizes()
+                ),
+            });
+        }
         let marginal = choice.info.map(|j| infos.get(j).marginal(&agent_view));
         let update = choice.info.map(|j| infos.get(j)).zip(marginal);
-        let after = human_update(human.forward, &human_belief, update);
+        let after = try_human_update(human.forward, &human_belief, update)?;
         let input = ScoreInput {
             before: human_belief.as_flat(),
             after: after.as_flat(),
@@ -268,6 +280,30 @@ pub fn run_episode<D: Domain>(
     };
     observer.episode_end(&summary);
     Ok(summary)
+}
+
+/// Checks the human against the domain before the episode: B_H⁰ on the domain's factors,
+/// the true score's weights and the information space on B_H⁰'s layout.
+fn check_human(human: &Human<'_>, factors: &[FactorSpec], infos: &InfoSpace) -> Result<()> {
+    let layout = human.start.layout();
+    let sizes: Vec<usize> = factors.iter().map(|f| f.values.len()).collect();
+    if layout.sizes() != sizes {
+        return Err(CoreError::Shape {
+            what: "the human's start belief".into(),
+            detail: format!(
+                "factor sizes {:?} do not match the domain's {sizes:?}",
+                layout.sizes()
+            ),
+        });
+    }
+    if let Some(es) = human.score.entropy_form() {
+        es.weights()
+            .check_layout(layout, "the human's start belief (true score)")?;
+    }
+    for (j, info) in infos.iter().enumerate() {
+        info.check(layout, &format!("the domain's info_space[{j}]"))?;
+    }
+    Ok(())
 }
 
 /// Why the agent (re)plans.

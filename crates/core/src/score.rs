@@ -137,7 +137,9 @@ pub(crate) fn compact(x: f64) -> String {
 
 impl ScoreParams {
     /// Checks the ranges: numbers of magnitude at most [`MAX_SCORE_MAGNITUDE`], the repeat
-    /// penalty ≥ 0; a positive threshold for f = log. Errors name the keys `score.*`.
+    /// penalty ≥ 0; a positive threshold for f = log. Errors name the keys `score.*`. (A
+    /// negative threshold with f = square scores a loss of information as its gain would:
+    /// allowed, for fitting the bare g².)
     pub fn check(&self) -> Result<()> {
         self.check_in("score")
     }
@@ -211,8 +213,12 @@ impl EntropyScore {
     }
 
     /// S_w of a flat belief in this score's layout.
+    ///
+    /// # Panics
+    /// If `flat` is not of the layout's length.
     pub fn entropy_flat(&self, flat: &[f64]) -> f64 {
         let layout = self.weights.layout();
+        assert_eq!(flat.len(), layout.len(), "entropy_flat: belief length");
         (0..layout.num_factors())
             .map(|k| {
                 self.weights.factor_weight(k)

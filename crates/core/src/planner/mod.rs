@@ -45,6 +45,11 @@ use crate::info::InfoSpace;
 use crate::score::Score;
 use serde::Serialize;
 
+/// The most candidate edges one layer may hold: its nodes × (informations + null). About 70
+/// bytes each in pruned mode (2.4 GB at this bound) and up to 240 in exact mode; a layer past
+/// it is [`CoreError::LayerTooLarge`], not an allocation the machine cannot make.
+pub const MAX_LAYER_CANDIDATES: usize = 1 << 25;
+
 /// How the planner searches the DAG.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum PlanMode {
@@ -167,6 +172,18 @@ impl PlanProblem<'_> {
         }
         for (j, info) in self.infos.iter().enumerate() {
             info.check(layout, &format!("info_space[{j}]"))?;
+            let built_for = self.infos.mask(j).len();
+            if built_for != layout.size(info.factor) {
+                return Err(CoreError::Shape {
+                    what: format!("info_space[{j}]"),
+                    detail: format!(
+                        "the space was built for a layout whose factor {} has {built_for} \
+                         values, start_belief's has {}",
+                        info.factor,
+                        layout.size(info.factor)
+                    ),
+                });
+            }
         }
         Ok(())
     }

@@ -198,6 +198,15 @@ impl InfoPlanner {
                 &factor_infos,
             );
             let n_nodes = self.current.len();
+            let edges = problem.infos.len() + 1;
+            if n_nodes.saturating_mul(edges) > super::MAX_LAYER_CANDIDATES {
+                return Err(CoreError::LayerTooLarge {
+                    t,
+                    nodes: n_nodes,
+                    edges,
+                    allowed: super::MAX_LAYER_CANDIDATES,
+                });
+            }
             // Small layers stay on this thread: handing them to the pool costs more than it saves.
             let parallel = n_nodes >= 2
                 && n_nodes * stride >= PARALLEL_MIN_CANDIDATES
@@ -258,7 +267,7 @@ impl InfoPlanner {
             // quarter more. The best nodes come first in a layer, so the first groups give the
             // walk most of its candidates, and ordering more of a group when the walk reaches
             // the end of its prefix is serial work.
-            let head = (!exact).then(|| (2 * limit).div_ceil(n_groups).max(16));
+            let head = (!exact).then(|| limit.saturating_mul(2).div_ceil(n_groups).max(16));
             let hinted = |hints: &[usize], g: usize| head.map(|h| h.max(expected_take(hints, g)));
             let head_hints = &self.head_hints;
 

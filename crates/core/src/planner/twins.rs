@@ -10,6 +10,10 @@
 //! order (higher marginal, then lower index), the one the merge keeps when the children are
 //! equal.
 
+/// Above this many informations on one factor, twins are found through a hash map rather
+/// than by comparing every pair (a space of every subset of 16 values took seconds a plan).
+const PAIRWISE_MAX: usize = 64;
+
 /// Each information's twin class, and per layer the informations expanded.
 #[derive(Debug, Default)]
 pub(crate) struct Twins {
@@ -32,6 +36,10 @@ impl Twins {
         self.class_of.resize(n, u32::MAX);
         self.any = false;
         for infos in factor_infos {
+            if infos.len() > PAIRWISE_MAX {
+                self.find_hashed(infos, &mask);
+                continue;
+            }
             for (a, &j) in infos.iter().enumerate() {
                 if self.class_of[j as usize] != u32::MAX {
                     continue;
@@ -52,6 +60,21 @@ impl Twins {
         self.best_rank.clear();
         self.best_rank.resize(n, u32::MAX);
         self.active.clear();
+    }
+
+    /// The classes of one factor's many informations, through a map from each mask taken
+    /// with its first value outside the set (a mask and its complement give the same key).
+    fn find_hashed<'m>(&mut self, infos: &[u32], mask: &impl Fn(u32) -> &'m [bool]) {
+        let mut first_of: std::collections::HashMap<Vec<bool>, u32> =
+            std::collections::HashMap::with_capacity(infos.len());
+        for &j in infos {
+            let m = mask(j);
+            let flip = m.first().copied().unwrap_or(false);
+            let key: Vec<bool> = m.iter().map(|&x| x != flip).collect();
+            let class = *first_of.entry(key).or_insert(j);
+            self.class_of[j as usize] = class;
+            self.any |= class != j;
+        }
     }
 
     /// Per factor, the informations to expand in a layer whose ranks are `ranks` (0 for
@@ -99,6 +122,39 @@ mod tests {
             r[j as usize + 1] = k as u32 + 1;
         }
         r
+    }
+
+    #[test]
+    fn many_informations_on_a_factor_get_the_pairwise_classes() {
+        // Every subset of 7 values, in a scrambled order with repeats: 3 × 128 informations.
+        let masks: Vec<Vec<bool>> = (0..384u32)
+            .map(|i| {
+                let m = (i * 37 + i / 128) % 128;
+                (0..7).map(|v| m >> v & 1 == 1).collect()
+            })
+            .collect();
+        let factor_infos = vec![(0..384).collect::<Vec<u32>>()];
+        let mut hashed = Twins::default();
+        hashed.find(&factor_infos, |j| &masks[j as usize]);
+        // The pairwise scan, on the same informations split into factors it scans whole.
+        let mut pairwise = Twins {
+            class_of: vec![u32::MAX; 384],
+            ..Twins::default()
+        };
+        for (a, mj) in masks.iter().enumerate() {
+            if pairwise.class_of[a] != u32::MAX {
+                continue;
+            }
+            pairwise.class_of[a] = a as u32;
+            for (i, mi) in masks.iter().enumerate().skip(a + 1) {
+                let complement = mi.iter().zip(mj).all(|(x, y)| x != y);
+                if pairwise.class_of[i] == u32::MAX && (mi == mj || complement) {
+                    pairwise.class_of[i] = a as u32;
+                }
+            }
+        }
+        assert_eq!(hashed.class_of, pairwise.class_of);
+        assert!(hashed.any);
     }
 
     #[test]

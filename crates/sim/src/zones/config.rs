@@ -13,7 +13,7 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ZonesError {
     /// A configuration field outside its allowed range.
-    #[error("zones config: {field} = {found} is out of range, allowed: {allowed}")]
+    #[error("zones.{field} = {found} is out of range, allowed: {allowed}")]
     Config {
         /// The field name, as spelled in the config.
         field: &'static str,
@@ -24,9 +24,9 @@ pub enum ZonesError {
     },
     /// The candidate poses leave part of a table top outside every cone.
     #[error(
-        "zones config: the {cone} cone of the candidate poses does not cover the table top \
+        "[zones]: the {cone} cone of the candidate poses does not cover the table top \
          (point {point_m:?} of table 1 is outside every pose's cone); widen \
-         {cone}_half_angle_deg or {cone}_range_m, or raise poses_tangential / poses_radial"
+         zones.{cone}_half_angle_deg or zones.{cone}_range_m, or raise zones.poses_tangential / zones.poses_radial"
     )]
     Coverage {
         /// `view` or `reach`.

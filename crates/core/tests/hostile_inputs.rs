@@ -1,0 +1,450 @@
+//! Input an embedding agent may hand the core that once panicked, overflowed or gave a wrong
+//! answer: subnormal and rounding-residue probabilities in Jeffrey's rule, informations that
+//! do not fit the belief, layouts past their bound, a layer too large for memory, and a
+//! human whose score or start belief does not fit the domain.
+
+use infogive_core::domain::{Domain, FactorSpec, Outcome};
+use infogive_core::planner::{
+    InfoPlanner, MAX_LAYER_CANDIDATES, PlanMode, PlanProblem, brute_force,
+};
+use infogive_core::prelude::*;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn belief(factors: &[Vec<f64>]) -> FactoredBelief {
+    FactoredBelief::from_factors(factors, "test").unwrap()
+}
+
+fn identity() -> SymmetricNoise {
+    SymmetricNoise::new(0.0).unwrap()
+}
+
+fn all_finite(b: &FactoredBelief) -> bool {
+    b.as_flat()
+        .iter()
+        .all(|p| p.is_finite() && (0.0..=1.0).contains(p))
+}
+
+#[test]
+fn subnormal_mass_on_the_told_side_is_spread_not_divided_by() {
+    // q / 5e-324 overflows: the side's mass counts as none, and q is spread over it.
+    let h = belief(&[vec![5e-324, 1.0]]);
+    let at0 = Information::is_value(0, 0, "At(0)");
+    let after = human_update(&identity(), &h, Some((&at0, 1.0)));
+    assert_eq!(after.as_flat(), &[1.0, 0.0]);
+    let score = EntropyScore::new(Weights::ones(h.layout()), ScoreParams::default()).unwrap();
+    let input = ScoreInput {
+        before: h.as_flat(),
+        after: after.as_flat(),
+        given: true,
+        previous_given: false,
+    };
+    assert!(score.score(&input).is_finite());
+
+    // A subnormal ε makes subnormal masses out of in-range inputs alone.
+    let tiny = SymmetricNoise::new(1e-320).unwrap();
+    let at1 = Information::is_value(0, 1, "At(1)");
+    let after = human_update(&tiny, &belief(&[vec![1.0, 0.0, 0.0]]), Some((&at1, 1.0)));
+    assert!(all_finite(&after), "{:?}", after.as_flat());
+    assert_eq!(after.factor(0)[1], 1.0);
+
+    // The planner and brute force agree on a finite score.
+    let layout = Layout::uniform(1, 4).unwrap();
+    let start = belief(&[vec![5e-324, 5e-324, 5e-324, 1.0]]);
+    let infos =
+        InfoSpace::is_and_is_not(&layout, |_| (0..4).collect(), |_, _, v| format!("{v}")).unwrap();
+    let score = EntropyScore::new(Weights::ones(&layout), ScoreParams::default()).unwrap();
+    let trajectory = [belief(&[vec![1.0, 0.0, 0.0, 0.0]])];
+    let forward = identity();
+    let problem = PlanProblem {
+        forward: &forward,
+        score: &score,
+        start: &start,
+        trajectory: &trajectory,
+        infos: &infos,
+        previous_given: false,
+    };
+    let plan = InfoPlanner::new(PlanMode::Exact { max_nodes: 1000 })
+        .plan(&problem)
+        .unwrap();
+    let brute = brute_force(&problem);
+    assert!(plan.score.is_finite() && brute.score.is_finite());
+    assert!((plan.score - brute.score).abs() < 1e-9);
+}
+
+#[test]
+fn a_marginal_certain_up_to_rounding_leaves_no_residue() {
+    // The agent has ruled value 1 out; its other values sum to 1 − 2⁻⁵³ after
+    // normalization, so NotAt(1)'s marginal is certain only up to rounding.
+    let agent = belief(&[vec![0.09, 0.0, 0.9100001]]);
+    let not1 = Information::new(0, vec![0, 2], "NotAt(1)");
+    let at0 = Information::is_value(0, 0, "At(0)");
+    assert_eq!(not1.marginal(&agent), 1.0);
+    let h = belief(&[vec![0.5, 0.5, 0.0]]);
+    let told = human_update(&identity(), &h, Some((&not1, not1.marginal(&agent))));
+    assert_eq!(told.factor(0)[1], 0.0, "a residue on the ruled-out value");
+    // Then At(0): the rest side has no mass, so its share is spread (the documented rule),
+    // not handed whole to the value the agent ruled out.
+    let then = human_update(&identity(), &told, Some((&at0, at0.marginal(&agent))));
+    let p = then.factor(0);
+    assert!((p[1] - p[2]).abs() < 1e-12, "{p:?}");
+}
+
+/// A belief over `sizes` with some values ruled out (zeros) and the others random, so that
+/// complements' marginals are certain only up to rounding.
+fn belief_with_zeros(rng: &mut ChaCha8Rng, size: usize) -> FactoredBelief {
+    let mut p: Vec<f64> = (0..size)
+        .map(|_| {
+            if rng.random_bool(0.4) {
+                0.0
+            } else {
+                rng.random::<f64>()
+            }
+        })
+        .collect();
+    if p.iter().all(|&x| x == 0.0) {
+        p[0] = 1.0;
+    }
+    let s: f64 = p.iter().sum();
+    p.iter_mut().for_each(|x| *x /= s);
+    belief(&[p])
+}
+
+#[test]
+fn exact_search_equals_brute_force_when_the_agent_rules_values_out() {
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    let forward = identity();
+    for case in 0..1000 {
+        let size = rng.random_range(2..=4);
+        let layout = Layout::uniform(1, size).unwrap();
+        let infos =
+            InfoSpace::is_and_is_not(&layout, |_| (0..size).collect(), |_, _, v| format!("{v}"))
+                .unwrap();
+        let weights: Vec<f64> = (0..size).map(|_| rng.random_range(0.5..10.0)).collect();
+        let f = [GainFn::Identity, GainFn::Square][case % 2];
+        let params = ScoreParams {
+            f,
+            threshold: [-1.0, 0.1, 0.5, 1.0][case % 4],
+            ..ScoreParams::default()
+        };
+        let score = EntropyScore::new(Weights::repeated(&weights, 1).unwrap(), params).unwrap();
+        let steps = rng.random_range(1..=3);
+        let trajectory: Vec<FactoredBelief> = (0..steps)
+            .map(|_| belief_with_zeros(&mut rng, size))
+            .collect();
+        let start = belief_with_zeros(&mut rng, size);
+        let problem = PlanProblem {
+            forward: &forward,
+            score: &score,
+            start: &start,
+            trajectory: &trajectory,
+            infos: &infos,
+            previous_given: false,
+        };
+        let exact = InfoPlanner::new(PlanMode::Exact { max_nodes: 100_000 })
+            .plan(&problem)
+            .unwrap();
+        let brute = brute_force(&problem);
+        assert!(
+            (exact.score - brute.score).abs() <= 1e-9 * brute.score.abs().max(1.0),
+            "case {case}: exact {} ({:?}) against brute force {} ({:?})",
+            exact.score,
+            exact.infos,
+            brute.score,
+            brute.infos
+        );
+    }
+}
+
+#[test]
+fn twins_stay_exact_when_a_complement_is_certain_up_to_rounding() {
+    // Agent beliefs that rule one value out and whose other values sum to 1 − 2⁻⁵³: the
+    // twin with the higher marginal (the complement, 1 − 2⁻⁵³ where its twin has 0) once
+    // left a residue that a later step handed a whole side, and exact search then lost
+    // to brute force.
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut residue_beliefs = Vec::new();
+    while residue_beliefs.len() < 8 {
+        let a = rng.random::<f64>();
+        let b = belief(&[vec![a, 0.0, 1.0 - a + 1e-7]]);
+        if b.factor(0)[0] + b.factor(0)[2] != 1.0 {
+            residue_beliefs.push(b);
+        }
+    }
+    let layout = Layout::uniform(1, 3).unwrap();
+    let infos =
+        InfoSpace::is_and_is_not(&layout, |_| (0..3).collect(), |_, _, v| format!("{v}")).unwrap();
+    let forward = identity();
+    for case in 0..400 {
+        let weights: Vec<f64> = (0..3).map(|_| [1.0, 5.0][rng.random_range(0..2)]).collect();
+        let params = ScoreParams {
+            f: [GainFn::Identity, GainFn::Square][case % 2],
+            threshold: [-1.0, 0.1][rng.random_range(0..2)],
+            ..ScoreParams::default()
+        };
+        let score = EntropyScore::new(Weights::repeated(&weights, 1).unwrap(), params).unwrap();
+        let start = belief_with_zeros(&mut rng, 3);
+        let trajectory: Vec<FactoredBelief> = (0..3)
+            .map(|_| residue_beliefs[rng.random_range(0..residue_beliefs.len())].clone())
+            .collect();
+        let problem = PlanProblem {
+            forward: &forward,
+            score: &score,
+            start: &start,
+            trajectory: &trajectory,
+            infos: &infos,
+            previous_given: false,
+        };
+        let exact = InfoPlanner::new(PlanMode::Exact { max_nodes: 1000 })
+            .plan(&problem)
+            .unwrap();
+        let brute = brute_force(&problem);
+        assert!(
+            (exact.score - brute.score).abs() < 1e-9,
+            "case {case}: exact {} {:?}, brute force {} {:?}",
+            exact.score,
+            exact.infos,
+            brute.score,
+            brute.infos
+        );
+    }
+}
+
+#[test]
+fn informations_that_do_not_fit_are_errors() {
+    let layout = Layout::uniform(1, 4).unwrap();
+    // Duplicate or unsorted values (the fields are public, and serde bypasses `new`).
+    let twice = Information {
+        factor: 0,
+        values: vec![3, 3],
+        text: "At(T4)".into(),
+    };
+    let err = twice.check(&layout, "info").unwrap_err().to_string();
+    assert!(err.contains("sorted and distinct"), "{err}");
+    assert!(InfoSpace::new(vec![twice], &layout).is_err());
+    let parsed: Information = serde_json::from_str(r#"{"factor": 0, "values": [2, 0]}"#).unwrap();
+    assert!(parsed.check(&layout, "info").is_err());
+    // Through the checked human update: an empty set, a value out of range, a NaN marginal.
+    let h = FactoredBelief::uniform(layout.clone());
+    let empty = Information::new(0, vec![], "nothing");
+    assert!(try_human_update(&identity(), &h, Some((&empty, 0.5))).is_err());
+    let out = Information::is_value(0, 9, "At(9)");
+    assert!(try_human_update(&identity(), &h, Some((&out, 0.5))).is_err());
+    let at0 = Information::is_value(0, 0, "At(0)");
+    assert!(try_human_update(&identity(), &h, Some((&at0, f64::NAN))).is_err());
+    assert!(try_human_update(&identity(), &h, Some((&at0, 0.5))).is_ok());
+
+    // A space built for another layout.
+    let small = Layout::uniform(1, 3).unwrap();
+    let infos =
+        InfoSpace::is_and_is_not(&small, |_| (0..3).collect(), |_, _, v| format!("{v}")).unwrap();
+    let score = EntropyScore::new(Weights::ones(&layout), ScoreParams::default()).unwrap();
+    let trajectory = [belief(&[vec![0.0, 0.0, 0.5, 0.5]])];
+    let forward = identity();
+    let problem = PlanProblem {
+        forward: &forward,
+        score: &score,
+        start: &h,
+        trajectory: &trajectory,
+        infos: &infos,
+        previous_given: false,
+    };
+    let err = InfoPlanner::new(PlanMode::default())
+        .plan(&problem)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("built for a layout"), "{err}");
+
+    // A factor of one value has nothing to tell.
+    let with_single = Layout::new(&[1, 3]).unwrap();
+    let space = InfoSpace::is_and_is_not(
+        &with_single,
+        |k| (0..[1, 3][k]).collect(),
+        |_, _, v| format!("{v}"),
+    )
+    .unwrap();
+    assert_eq!(space.len(), 6);
+    assert!(space.iter().all(|i| i.factor == 1));
+}
+
+#[test]
+fn layouts_past_their_bound_or_malformed_are_errors() {
+    assert!(Layout::new(&[usize::MAX, 1]).is_err());
+    assert!(Layout::new(&[1 << 40]).is_err());
+    assert!(Layout::new(&[infogive_core::belief::MAX_LAYOUT_LEN]).is_ok());
+    assert!(Layout::new(&[infogive_core::belief::MAX_LAYOUT_LEN, 1]).is_err());
+    for bad in [
+        r#"{"offsets": []}"#,
+        r#"{"offsets": [0]}"#,
+        r#"{"offsets": [0, 5, 3]}"#,
+        r#"{"offsets": [2, 4]}"#,
+        r#"{"offsets": [0, 0]}"#,
+    ] {
+        assert!(serde_json::from_str::<Layout>(bad).is_err(), "{bad}");
+    }
+    let layout = Layout::new(&[2, 3]).unwrap();
+    let text = serde_json::to_string(&layout).unwrap();
+    assert_eq!(serde_json::from_str::<Layout>(&text).unwrap(), layout);
+}
+
+#[test]
+fn a_layer_too_large_for_memory_is_an_error_and_a_huge_beam_is_fine() {
+    // Every proper subset of 16 values: 65534 informations, so at most 512 nodes a layer;
+    // the root's distinct children are 32768 (a subset and its complement give one).
+    let size = 16;
+    let layout = Layout::uniform(1, size).unwrap();
+    let infos: Vec<Information> = (1..(1u32 << size) - 1)
+        .map(|m| Information::new(0, (0..size).filter(|v| m >> v & 1 == 1).collect(), ""))
+        .collect();
+    let infos = InfoSpace::new(infos, &layout).unwrap();
+    let nodes_allowed = MAX_LAYER_CANDIDATES / (infos.len() + 1);
+    assert!(nodes_allowed < 1000);
+    let score = EntropyScore::new(
+        Weights::ones(&layout),
+        ScoreParams {
+            threshold: 1e-6,
+            ..ScoreParams::default()
+        },
+    )
+    .unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let trajectory: Vec<FactoredBelief> = (0..4)
+        .map(|_| {
+            let p: Vec<f64> = (0..size).map(|_| rng.random::<f64>() + 0.01).collect();
+            let s: f64 = p.iter().sum();
+            belief(&[p.iter().map(|x| x / s).collect()])
+        })
+        .collect();
+    let start = FactoredBelief::uniform(layout);
+    let forward = identity();
+    let problem = PlanProblem {
+        forward: &forward,
+        score: &score,
+        start: &start,
+        trajectory: &trajectory,
+        infos: &infos,
+        previous_given: false,
+    };
+    let err = InfoPlanner::new(PlanMode::Exact {
+        max_nodes: PlanMode::DEFAULT_MAX_NODES,
+    })
+    .plan(&problem)
+    .unwrap_err();
+    assert!(
+        matches!(err, CoreError::LayerTooLarge { t: 1, .. }),
+        "{err}"
+    );
+    // A beam wider than any layer stays within the bound, and no arithmetic overflows.
+    let small = Layout::uniform(1, 2).unwrap();
+    let start = FactoredBelief::uniform(small.clone());
+    let infos = InfoSpace::new(vec![Information::is_value(0, 0, "At(0)")], &small).unwrap();
+    let score = EntropyScore::new(Weights::ones(&small), ScoreParams::default()).unwrap();
+    let trajectory = [belief(&[vec![1.0, 0.0]])];
+    let problem = PlanProblem {
+        forward: &forward,
+        score: &score,
+        start: &start,
+        trajectory: &trajectory,
+        infos: &infos,
+        previous_given: false,
+    };
+    let plan = InfoPlanner::new(PlanMode::Pruned {
+        beam_width: usize::MAX,
+    })
+    .plan(&problem)
+    .unwrap();
+    assert_eq!(plan.infos.len(), 1);
+}
+
+/// One room of two to tell about; the domain's factor has `values` values.
+struct Room {
+    values: usize,
+    infos: InfoSpace,
+    done: bool,
+}
+
+impl Room {
+    fn new(values: usize) -> Self {
+        let layout = Layout::uniform(1, values).unwrap();
+        Self {
+            values,
+            infos: InfoSpace::new(vec![Information::is_value(0, 0, "In(A)")], &layout).unwrap(),
+            done: false,
+        }
+    }
+}
+
+impl Domain for Room {
+    type Action = u8;
+    type Observation = bool;
+    type Belief = ();
+
+    fn name(&self) -> &str {
+        "room"
+    }
+    fn factors(&self) -> Vec<FactorSpec> {
+        vec![FactorSpec {
+            name: "room".into(),
+            values: (0..self.values).map(|v| v.to_string()).collect(),
+        }]
+    }
+    fn info_space(&self) -> &InfoSpace {
+        &self.infos
+    }
+    fn initial_belief(&mut self) {}
+    fn human_facing(&self, _: &()) -> FactoredBelief {
+        let mut p = vec![0.0; self.values];
+        p[0] = 1.0;
+        belief(&[p])
+    }
+    fn plan_actions(&mut self, _: &()) -> Vec<u8> {
+        vec![0]
+    }
+    fn predict(&mut self, _: &(), _: &u8) -> bool {
+        true
+    }
+    fn update(&mut self, _: &(), _: &u8, _: &bool) {}
+    fn violates(&self, _: &bool, _: &bool) -> bool {
+        false
+    }
+    fn execute(&mut self, _: &u8) -> infogive_core::Result<Outcome<bool>> {
+        self.done = true;
+        Ok(Outcome {
+            observation: true,
+            reward: -1.0,
+        })
+    }
+    fn is_done(&self) -> bool {
+        self.done
+    }
+}
+
+#[test]
+fn a_human_who_does_not_fit_the_domain_is_an_error() {
+    let forward = identity();
+    let run = |domain_values: usize, start_values: usize, score_values: usize| {
+        let start = FactoredBelief::uniform(Layout::uniform(1, start_values).unwrap());
+        let score = EntropyScore::new(
+            Weights::ones(&Layout::uniform(1, score_values).unwrap()),
+            ScoreParams::default(),
+        )
+        .unwrap();
+        let human = Human {
+            forward: &forward,
+            score: &score,
+            start: &start,
+        };
+        run_episode(
+            &mut Room::new(domain_values),
+            &human,
+            &mut KnownScore(&score),
+            &EpisodeConfig::default(),
+            &mut NoObserver,
+        )
+    };
+    assert!(run(2, 2, 2).is_ok());
+    let err = run(2, 2, 3).unwrap_err().to_string();
+    assert!(err.contains("true score"), "{err}");
+    let err = run(2, 3, 3).unwrap_err().to_string();
+    assert!(err.contains("start belief"), "{err}");
+}
