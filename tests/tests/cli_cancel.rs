@@ -26,7 +26,8 @@ fn a_cancelled_sweep_leaves_a_readable_log_and_the_finished_trials() {
             "--threads",
             "2"
         ]),
-        0
+        infogive_cli::error::INTERRUPTED_EXIT_CODE,
+        "an interrupted run exits as a shell reports an interrupted command"
     );
     stopper.join().unwrap();
     let summary: serde_json::Value =
@@ -59,10 +60,7 @@ fn a_cancelled_sweep_leaves_a_readable_log_and_the_finished_trials() {
         .map(|f| std::fs::read(out.join(f)).unwrap())
         .collect();
     let code = cli(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
-    assert_eq!(
-        code, 1,
-        "an interrupted run with nothing finished is a failure"
-    );
+    assert_eq!(code, infogive_cli::error::INTERRUPTED_EXIT_CODE);
     for (f, old) in files.iter().zip(&before) {
         assert_eq!(&std::fs::read(out.join(f)).unwrap(), old, "{f} changed");
     }

@@ -481,7 +481,7 @@ impl Experiment {
             {
                 return Err(out_of_range(
                     &format!("{w_key}[{i}]"),
-                    format!("{w:e}"),
+                    infogive_core::score::compact(*w),
                     &format!("a number in [0, {MAX_SCORE_MAGNITUDE:e}]"),
                 ));
             }

@@ -1,4 +1,4 @@
-//! Telling bad input (exit code 2) from failures (exit code 1).
+//! Telling bad input (exit code 2) and interruptions (130) from failures (exit code 1).
 
 use std::fmt;
 
@@ -20,10 +20,29 @@ pub fn bad_input(e: impl fmt::Display) -> anyhow::Error {
     anyhow::Error::new(BadInput(e.to_string()))
 }
 
+/// Marks a run stopped by Ctrl-C, SIGTERM or SIGHUP (whatever it wrote of the finished
+/// trials): exit code 130, as a shell reports an interrupted command, so that a script
+/// does not carry on as if the run were whole.
+#[derive(Debug)]
+pub struct Interrupted(pub String);
+
+impl fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+/// The exit code of an interrupted run.
+pub const INTERRUPTED_EXIT_CODE: i32 = 130;
+
 /// The exit code an error maps to.
 pub fn exit_code(err: &anyhow::Error) -> i32 {
     if err.chain().any(|c| c.is::<BadInput>()) {
         2
+    } else if err.chain().any(|c| c.is::<Interrupted>()) {
+        INTERRUPTED_EXIT_CODE
     } else {
         1
     }

@@ -456,10 +456,10 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
             std::fs::remove_dir(dir).ok();
         }
         return Err(failure.unwrap_or_else(|| {
-            anyhow::anyhow!(
+            anyhow::Error::new(crate::error::Interrupted(format!(
                 "interrupted before any trial finished: nothing was written to {}",
                 dir.display()
-            )
+            )))
         }));
     }
     // Whatever happened, what finished goes to disk, whole. Each file is tried even when

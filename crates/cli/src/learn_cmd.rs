@@ -13,7 +13,7 @@ use crate::error::bad_input;
 use crate::experiment::{CANCELLED, human_parts, prepare_out_dir};
 use crate::mcap_log::LogWriter;
 use crate::records::{LogMessage, Recorder, Topic};
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Context, Result};
 use infogive_core::domain::Domain;
 use infogive_core::info::InfoSpace;
 use infogive_core::observer::{Observer, StepRecord};
@@ -381,6 +381,18 @@ pub fn run_learn(config: &Path, out: Option<PathBuf>, threads: Option<usize>) ->
         )));
     }
     let learn = raw.learn.take();
+    let top_level: toml::Table =
+        toml::from_str(&text).map_err(|e| bad_input(format!("{}: {e}", config.display())))?;
+    if top_level.contains_key("trials") && learn.as_ref().is_none_or(|t| !t.contains_key("trials"))
+    {
+        return Err(bad_input(format!(
+            "{}: trials = {} is `run`'s trial count; learn takes its own from learn.trials \
+             (default {}): set learn.trials",
+            config.display(),
+            raw.trials,
+            crate::learn_config::DEFAULT_TRIALS
+        )));
+    }
     let exp =
         Experiment::from_raw(raw, &stem).with_context(|| format!("in {}", config.display()))?;
     let lc = LearnConfig::from_table(learn, &exp.rows[0])
@@ -415,12 +427,12 @@ pub fn run_learn(config: &Path, out: Option<PathBuf>, threads: Option<usize>) ->
             .collect::<String>()
     );
     if summary.cancelled {
-        eprintln!(
+        return Err(anyhow::Error::new(crate::error::Interrupted(format!(
             "interrupted: the {} finished trials of {} are in {}",
             summary.trials,
             summary.trials_asked,
             dir.display()
-        );
+        ))));
     }
     Ok(())
 }
@@ -466,10 +478,10 @@ pub fn learn_experiment(exp: &Experiment, lc: &LearnConfig, dir: &Path) -> Resul
             std::fs::remove_dir(dir).ok();
         }
         return Err(failure.unwrap_or_else(|| {
-            anyhow!(
+            anyhow::Error::new(crate::error::Interrupted(format!(
                 "interrupted before any trial finished: nothing was written to {}",
                 dir.display()
-            )
+            )))
         }));
     }
     let failure_text = failure.as_ref().map(|e| format!("{e:#}"));

@@ -122,10 +122,13 @@ pub struct RawLearn {
     pub changes: Vec<PreferenceChange>,
 }
 
+/// Trials of a learn config without `learn.trials`.
+pub const DEFAULT_TRIALS: usize = 5;
+
 impl Default for RawLearn {
     fn default() -> Self {
         Self {
-            trials: 5,
+            trials: DEFAULT_TRIALS,
             episodes: 60,
             noise_sigma: infogive_learn::train::DEFAULT_NOISE_SIGMA,
             epsilon: RawEpsilon::default(),
@@ -365,7 +368,7 @@ impl LearnConfig {
             {
                 return Err(out_of_range(
                     &format!("learn.changes[{i}].weights[{j}]"),
-                    format!("{w:e}"),
+                    infogive_core::score::compact(*w),
                     &format!("a number in [0, {MAX_SCORE_MAGNITUDE:e}] (as [human] weights)"),
                 ));
             }

@@ -69,7 +69,8 @@ pub enum Command {
         threads: Option<usize>,
     },
     /// Draw a top view of a zones scene (tables, objects, robot, cone, particles) as SVG and PNG:
-    /// the first trial of the config's first row, at the start and after `--steps` actions.
+    /// the first trial of the config's first row after `--steps` actions (0: the start), into
+    /// `topview-step<N>.svg` and `.png`.
     Topview {
         /// A zones config.
         config: PathBuf,
@@ -89,7 +90,7 @@ pub enum Command {
     Plan {
         /// The problem file (`-` for stdin).
         problem: PathBuf,
-        /// Write the plan here instead of stdout.
+        /// Write the plan to this file instead of stdout (`-`: stdout).
         #[arg(long)]
         out: Option<PathBuf>,
     },
@@ -198,10 +199,11 @@ pub fn run(cli: Cli) -> Result<()> {
             )?;
             stdout.write_all(md.as_bytes())?;
             if output.summary.cancelled {
-                eprintln!(
-                    "interrupted: the finished trials are in {}",
+                return Err(anyhow::Error::new(error::Interrupted(format!(
+                    "interrupted: the {} finished trials are in {}",
+                    output.results.len(),
                     output.dir.display()
-                );
+                ))));
             }
             Ok(())
         }

@@ -127,7 +127,7 @@ pub const MAX_SCORE_MAGNITUDE: f64 = 1e100;
 
 /// A number as an error message shows it: in exponent form when huge or tiny, so that 1e308
 /// is not printed as 309 digits.
-pub(crate) fn compact(x: f64) -> String {
+pub fn compact(x: f64) -> String {
     if x != 0.0 && !(1e-6..1e15).contains(&x.abs()) {
         format!("{x:e}")
     } else {
