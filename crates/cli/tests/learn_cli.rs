@@ -149,6 +149,24 @@ fn run_and_learn_into_one_folder_never_mix_their_files() {
 }
 
 #[test]
+fn a_top_level_trials_without_learn_trials_is_bad_input() {
+    let tmp = tempfile::tempdir().unwrap();
+    // `run`'s trial count alone, where learn takes its own from learn.trials.
+    let text =
+        TINY.replacen("trials = 2\n", "", 1)
+            .replacen("seed = 5\n", "seed = 5\ntrials = 3\n", 1);
+    let cfg = tmp.path().join("top.toml");
+    std::fs::write(&cfg, text).unwrap();
+    let (code, err) = run_bin(&cfg, &tmp.path().join("out"));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("set learn.trials"), "{err}");
+    // Both given: a config for `run` and `learn` alike.
+    let both = TINY.replacen("seed = 5\n", "seed = 5\ntrials = 3\n", 1);
+    std::fs::write(&cfg, both).unwrap();
+    assert_eq!(run(&cfg, &tmp.path().join("both"), "1"), 0);
+}
+
+#[test]
 fn bad_learn_keys_exit_with_code_2() {
     let tmp = tempfile::tempdir().unwrap();
     let cases = [
