@@ -24,7 +24,9 @@ pub struct ScoreInput<'a> {
 ///
 /// The contract: the score may depend only on the fields of [`ScoreInput`], not on which
 /// information caused the change. That lets the planner score once for all informations
-/// that leave the belief unchanged.
+/// that leave the belief unchanged. A score that is not a finite number (NaN, ±∞) is taken
+/// by the planner as the worst possible, so such an edge is never on a plan; brute force and
+/// the runner report it as it is.
 pub trait Score: Send + Sync {
     /// The score of one step.
     fn score(&self, input: &ScoreInput<'_>) -> f64;
