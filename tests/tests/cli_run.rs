@@ -513,6 +513,31 @@ fn a_run_that_fails_before_any_trial_finishes_creates_no_folder() {
 }
 
 #[test]
+fn the_log_says_what_made_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path(), "small.toml", SMALL_GRID);
+    let out = tmp.path().join("out");
+    let args = [
+        "run",
+        &cfg,
+        "--out",
+        out.to_str().unwrap(),
+        "--seed",
+        "7",
+        "--trials",
+        "2",
+    ];
+    assert_eq!(cli(&args), 0);
+    let meta = read_metadata(&out.join("log.mcap"));
+    assert_eq!(meta["command"], "run");
+    assert_eq!(meta["seed"], "7", "the seed the run used, after --seed");
+    assert_eq!(meta["trials"], "2");
+    assert_eq!(meta["config_toml"], SMALL_GRID, "the config as read");
+    assert_eq!(meta["infogive_version"], env!("CARGO_PKG_VERSION"));
+    assert!(!meta["experiment"].is_empty());
+}
+
+#[test]
 fn rows_without_finished_trials_show_no_numbers_in_the_table() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();

@@ -12,6 +12,20 @@ pub fn cli(args: &[&str]) -> i32 {
 }
 
 /// Every message of an MCAP file: (topic, log_time, JSON).
+/// The log's one `infogive` metadata record, found through the summary's index.
+pub fn read_metadata(path: &Path) -> std::collections::BTreeMap<String, String> {
+    let bytes = std::fs::read(path).expect("log exists");
+    let summary = mcap::read::Summary::read(&bytes)
+        .expect("readable summary")
+        .expect("a summary section");
+    assert_eq!(summary.metadata_indexes.len(), 1, "one metadata record");
+    let index = &summary.metadata_indexes[0];
+    assert_eq!(index.name, infogive_cli::mcap_log::METADATA_NAME);
+    mcap::read::metadata(&bytes, index)
+        .expect("readable metadata")
+        .metadata
+}
+
 pub fn read_mcap(path: &Path) -> Vec<(String, u64, serde_json::Value)> {
     let bytes = std::fs::read(path).expect("log exists");
     mcap::MessageStream::new(&bytes)

@@ -274,6 +274,9 @@ pub struct Experiment {
     pub log: LogConfig,
     /// The rows.
     pub rows: Vec<Row>,
+    /// The config file's text as read (before flags such as `--trials` override it), for
+    /// the log's metadata; empty when the experiment was built otherwise.
+    pub source_toml: String,
 }
 
 fn parse_f(key: &str, s: &str) -> Result<GainFn> {
@@ -297,7 +300,10 @@ impl Experiment {
     /// Parses TOML text; `default_name` names the experiment when the file does not.
     pub fn from_toml(text: &str, default_name: &str) -> Result<Self> {
         let raw: RawConfig = toml::from_str(text).map_err(|e| bad_input(format!("config: {e}")))?;
-        Self::from_raw(raw, default_name)
+        Ok(Self {
+            source_toml: text.to_string(),
+            ..Self::from_raw(raw, default_name)?
+        })
     }
 
     /// Checks a raw config once into a valid experiment.
@@ -514,7 +520,28 @@ impl Experiment {
             skip_penalized: raw.planner.skip_penalized,
             log: raw.log.clone(),
             rows,
+            source_toml: String::new(),
         })
+    }
+
+    /// What the MCAP log's `infogive` metadata record holds: the command, the version, the
+    /// experiment's name, seed and trials (after flags), and the config as read.
+    pub fn log_metadata(
+        &self,
+        command: &str,
+        trials: usize,
+    ) -> std::collections::BTreeMap<String, String> {
+        [
+            ("command", command.to_string()),
+            ("infogive_version", env!("CARGO_PKG_VERSION").to_string()),
+            ("experiment", self.name.clone()),
+            ("seed", self.seed.to_string()),
+            ("trials", trials.to_string()),
+            ("config_toml", self.source_toml.clone()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect()
     }
 }
 

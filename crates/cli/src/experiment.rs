@@ -394,9 +394,14 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
     let mut log_error: Option<anyhow::Error> = None;
     // A log that cannot be created is lost alone: the trials still run and are written.
     let mut log = if exp.log.mcap {
-        LogWriter::create(&dir.join("log.mcap"), &topics, scene)
-            .map_err(|e| log_error.get_or_insert(e))
-            .ok()
+        LogWriter::create(
+            &dir.join("log.mcap"),
+            &topics,
+            scene,
+            &exp.log_metadata("run", exp.trials),
+        )
+        .map_err(|e| log_error.get_or_insert(e))
+        .ok()
     } else {
         None
     };

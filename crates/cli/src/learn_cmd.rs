@@ -393,8 +393,10 @@ pub fn run_learn(config: &Path, out: Option<PathBuf>, threads: Option<usize>) ->
             crate::learn_config::DEFAULT_TRIALS
         )));
     }
-    let exp =
-        Experiment::from_raw(raw, &stem).with_context(|| format!("in {}", config.display()))?;
+    let exp = Experiment {
+        source_toml: text.clone(),
+        ..Experiment::from_raw(raw, &stem).with_context(|| format!("in {}", config.display()))?
+    };
     let lc = LearnConfig::from_table(learn, &exp.rows[0])
         .and_then(|lc| check_learn(&exp, &lc).map(|()| lc))
         .with_context(|| format!("in {}", config.display()))?;
@@ -694,7 +696,8 @@ fn write_outputs(
     // log.mcap (written to log.mcap.tmp, renamed on `finish`).
     let log_mcap = dir.join("log.mcap");
     if exp.log.mcap {
-        keep(&[&log_mcap], write_log(trials, &log_mcap));
+        let metadata = exp.log_metadata("learn", lc.trials);
+        keep(&[&log_mcap], write_log(trials, &log_mcap, &metadata));
     } else {
         // An earlier run's log would pose as this run's.
         keep(&[], crate::experiment::remove_stale(&log_mcap));
@@ -712,7 +715,11 @@ fn write_outputs(
 
 /// The learning agent's MCAP log of `trials`, one episode after another on the log clock;
 /// on failure the temporary file is removed, so only a whole log ever stands at `path`.
-fn write_log(trials: &[TrialOut], path: &Path) -> Result<()> {
+fn write_log(
+    trials: &[TrialOut],
+    path: &Path,
+    metadata: &std::collections::BTreeMap<String, String>,
+) -> Result<()> {
     let topics = [
         Topic::Episode,
         Topic::Plan,
@@ -720,7 +727,7 @@ fn write_log(trials: &[TrialOut], path: &Path) -> Result<()> {
         Topic::Summary,
         Topic::Train,
     ];
-    let mut log = LogWriter::create(path, &topics, None)?;
+    let mut log = LogWriter::create(path, &topics, None, metadata)?;
     for t in trials {
         for (messages, slots) in &t.logs {
             if let Err(e) = log.write_trial(messages, *slots) {

@@ -172,8 +172,11 @@ pub fn run(cli: Cli) -> Result<()> {
                 raw.seed = s;
             }
             let learn = raw.learn.clone();
-            let exp = config::Experiment::from_raw(raw, &stem)
-                .with_context(|| format!("in {}", config.display()))?;
+            let exp = config::Experiment {
+                source_toml: text.clone(),
+                ..config::Experiment::from_raw(raw, &stem)
+                    .with_context(|| format!("in {}", config.display()))?
+            };
             if learn.is_some() {
                 // `run` does not learn, but a `[learn]` table in its config is checked as
                 // `learn` would check it, so that a mistyped key is not silently ignored.

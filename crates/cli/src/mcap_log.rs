@@ -13,6 +13,9 @@ use std::path::{Path, PathBuf};
 /// Writes an experiment's log, trial after trial, on one simulated clock.
 pub struct LogWriter {
     writer: mcap::Writer<BufWriter<File>>,
+    /// Written on `finish`, after the last chunk of messages (written first, it closed a
+    /// chunk holding only the schemas and channels).
+    metadata: BTreeMap<String, String>,
     channels: BTreeMap<Topic, u16>,
     sequence: u32,
     clock: u64,
@@ -164,15 +167,20 @@ pub fn topic_schema(topic: Topic) -> Value {
     }
 }
 
+/// The name of the log's one Metadata record: what made the log (see docs/LOG_FORMAT.md).
+pub const METADATA_NAME: &str = "infogive";
+
 impl LogWriter {
     /// Opens `path.tmp` for writing; `path` appears only on [`LogWriter::finish`].
+    /// `metadata` goes into one Metadata record named [`METADATA_NAME`], after the messages.
     pub fn create(
         path: &Path,
         topics: &[Topic],
         scene_schema: Option<(&str, &str)>,
+        metadata: &BTreeMap<String, String>,
     ) -> Result<Self> {
         let tmp = path.with_extension("mcap.tmp");
-        Self::start(path, &tmp, topics, scene_schema).inspect_err(|_| {
+        Self::start(path, &tmp, topics, scene_schema, metadata).inspect_err(|_| {
             std::fs::remove_file(&tmp).ok();
         })
     }
@@ -182,6 +190,7 @@ impl LogWriter {
         tmp: &Path,
         topics: &[Topic],
         scene_schema: Option<(&str, &str)>,
+        metadata: &BTreeMap<String, String>,
     ) -> Result<Self> {
         let file = File::create(tmp).with_context(|| format!("creating {}", tmp.display()))?;
         let options = mcap::WriteOptions::new()
@@ -210,6 +219,7 @@ impl LogWriter {
         }
         Ok(Self {
             writer,
+            metadata: metadata.clone(),
             channels,
             sequence: 0,
             clock: 0,
@@ -250,7 +260,15 @@ impl LogWriter {
     /// Writes the summary section and footer, then renames the file to its real name. On
     /// failure the temporary file is removed and `path` is left as it was.
     pub fn finish(mut self) -> Result<PathBuf> {
-        let finished = self.writer.finish().context("finishing the MCAP log");
+        let metadata = mcap::records::Metadata {
+            name: METADATA_NAME.into(),
+            metadata: std::mem::take(&mut self.metadata),
+        };
+        let finished = self
+            .writer
+            .write_metadata(&metadata)
+            .context("writing the log's metadata")
+            .and_then(|()| self.writer.finish().context("finishing the MCAP log"));
         drop(self.writer);
         let renamed = finished.and_then(|_| {
             std::fs::rename(&self.tmp, &self.path)

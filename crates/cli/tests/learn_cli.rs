@@ -104,6 +104,13 @@ fn learn_writes_curves_plots_summary_and_a_log_with_training() {
         }
     }
     assert!(train > 0, "no /infogive/train messages");
+    let summary = mcap::read::Summary::read(&bytes).unwrap().unwrap();
+    let meta = mcap::read::metadata(&bytes, &summary.metadata_indexes[0])
+        .unwrap()
+        .metadata;
+    assert_eq!(meta["command"], "learn");
+    assert_eq!(meta["trials"], "2", "learn.trials");
+    assert_eq!(meta["config_toml"], TINY);
     assert_eq!(predicted, steps, "every step has a predicted score");
     assert!(explored > 0, "ε = 1 at the start explores");
 
