@@ -131,6 +131,8 @@ fn curves_on<DB: DrawingBackend>(
     chart
         .configure_mesh()
         .x_desc("episode")
+        // At most one label per episode, so a short run's labels do not repeat.
+        .x_labels((last as usize + 1).clamp(2, 10))
         .x_label_formatter(&|x| format!("{x:.0}"))
         .y_desc("score from human per episode")
         .label_style(("sans-serif", 15))
