@@ -14,20 +14,11 @@ pub const MAX_EPISODES: usize = 100_000;
 pub const RECOVERY_WINDOW: usize = 3;
 /// The fraction of the oracle's score that counts as learned.
 pub const TARGET_RATIO: f64 = 0.9;
-/// The widest hidden layer `learn.mlp.hidden` may hold.
-pub const MAX_HIDDEN_WIDTH: usize = 4096;
-/// The most hidden layers `learn.mlp.hidden` may hold.
-pub const MAX_HIDDEN_LAYERS: usize = 16;
-/// The most rows `learn.mlp.batch` may ask for.
-pub const MAX_BATCH: usize = 65_536;
-/// The most trainable parameters (weights and biases, the input layer included) the
-/// network may have: 2^22, 32 MiB of f64 a copy. A trial holds about six copies (the
-/// weights, their gradient and transpose, and the same again in the planner's snapshot).
-pub const MAX_PARAMS: usize = 1 << 22;
-/// The most values a batch's buffers may hold: `batch × (sum of hidden widths + 1)`
-/// (activations; a trial holds four such buffers) and `batch × input width` (the sampled
-/// rows): 2^22, 32 MiB of f64 each.
-pub const MAX_BATCH_VALUES: usize = 1 << 22;
+use infogive_learn::mlp::param_count;
+/// The network's bounds are the learn crate's: the CLI checks them first, to name its keys.
+pub use infogive_learn::mlp::{
+    MAX_BATCH, MAX_BATCH_VALUES, MAX_HIDDEN_LAYERS, MAX_HIDDEN_WIDTH, MAX_PARAMS,
+};
 
 /// `[learn.epsilon]`.
 #[derive(Debug, Clone, Deserialize)]
@@ -165,14 +156,6 @@ fn out_of_range(key: &str, found: impl std::fmt::Display, allowed: &str) -> anyh
     ))
 }
 
-/// Trainable parameters (weights and biases) of a network with these layer widths,
-/// input side first (saturating: only compared with [`MAX_PARAMS`]).
-fn param_count(dims: &[usize]) -> usize {
-    dims.windows(2)
-        .map(|io| io[0].saturating_mul(io[1]).saturating_add(io[1]))
-        .fold(0, usize::saturating_add)
-}
-
 fn hidden_list(hidden: &[usize]) -> String {
     let widths: Vec<String> = hidden.iter().map(ToString::to_string).collect();
     format!("[{}]", widths.join(", "))
@@ -269,11 +252,11 @@ impl LearnConfig {
                 &format!("1..={MAX_EPISODES}"),
             ));
         }
-        if !(raw.noise_sigma.is_finite() && raw.noise_sigma >= 0.0) {
+        if !(0.0..=MAX_SCORE_MAGNITUDE).contains(&raw.noise_sigma) {
             return Err(out_of_range(
                 "learn.noise_sigma",
-                raw.noise_sigma,
-                "a finite number >= 0",
+                infogive_core::score::compact(raw.noise_sigma),
+                "a number in [0, 1e100]",
             ));
         }
         let e = &raw.epsilon;
@@ -303,11 +286,12 @@ impl LearnConfig {
         mlp.check().map_err(|e| {
             bad_input(format!("learn.{}", e).replace("mlp.batch_size", "mlp.batch"))
         })?;
-        if !(raw.target_scale.is_finite() && raw.target_scale > 0.0) {
+        use infogive_learn::agent::{MAX_TARGET_SCALE, MIN_TARGET_SCALE};
+        if !(MIN_TARGET_SCALE..=MAX_TARGET_SCALE).contains(&raw.target_scale) {
             return Err(out_of_range(
                 "learn.target_scale",
-                raw.target_scale,
-                "a finite number > 0",
+                infogive_core::score::compact(raw.target_scale),
+                "a number in [1e-100, 1e100]",
             ));
         }
         if !(1..=1000).contains(&raw.train_steps) {

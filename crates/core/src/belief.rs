@@ -10,6 +10,16 @@ pub const NORMALIZATION_TOLERANCE: f64 = 1e-6;
 /// 2 GiB), so that no layout asks for more memory than a belief can have.
 pub const MAX_LAYOUT_LEN: usize = 1 << 28;
 
+fn too_long(factors: usize, values: usize) -> CoreError {
+    CoreError::Shape {
+        what: "layout".into(),
+        detail: format!(
+            "{factors} factors of {values} values each, allowed: at most {MAX_LAYOUT_LEN} \
+             values in all"
+        ),
+    }
+}
+
 /// The shape of a factored belief: how many values each factor has.
 ///
 /// Offsets are cumulative, so factor `k` occupies `offsets[k]..offsets[k + 1]` in the flat array.
@@ -61,6 +71,9 @@ impl Layout {
                 detail: "a belief needs at least one factor".into(),
             });
         }
+        if sizes.len() > MAX_LAYOUT_LEN {
+            return Err(too_long(sizes.len(), 1));
+        }
         let mut offsets: Vec<usize> = Vec::with_capacity(sizes.len() + 1);
         offsets.push(0);
         for (k, &n) in sizes.iter().enumerate() {
@@ -88,6 +101,9 @@ impl Layout {
 
     /// A layout of `factors` factors with `values` values each.
     pub fn uniform(factors: usize, values: usize) -> Result<Self> {
+        if factors.saturating_mul(values.max(1)) > MAX_LAYOUT_LEN {
+            return Err(too_long(factors, values));
+        }
         Self::new(&vec![values; factors])
     }
 

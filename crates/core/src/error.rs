@@ -86,6 +86,22 @@ pub enum CoreError {
         /// The bound on nodes × edges.
         allowed: usize,
     },
+    /// A layer whose nodes' beliefs would take more memory than
+    /// [`MAX_LAYER_BELIEF_VALUES`](crate::planner::MAX_LAYER_BELIEF_VALUES) allows.
+    #[error(
+        "timestep {t}: {nodes} nodes × beliefs of {width} values is {}, allowed: at most {allowed} values a layer (memory); use a smaller beam_width or max_nodes",
+        .nodes.saturating_mul(*.width)
+    )]
+    LayerBeliefsTooLarge {
+        /// The layer.
+        t: usize,
+        /// Its nodes.
+        nodes: usize,
+        /// Values of one belief.
+        width: usize,
+        /// The bound on nodes × width.
+        allowed: usize,
+    },
     /// A domain reported an error (invalid action, ...).
     #[error("domain: {0}")]
     Domain(String),

@@ -217,6 +217,13 @@ pub fn run_episode<D: Domain>(
             planned = plans.infos_ahead.pop_front().flatten();
         }
         let choice = agent.choose(planned, &infos);
+        if let Some(j) = choice.info.filter(|&j| j >= infos.len()) {
+            return Err(CoreError::OutOfRange {
+                name: format!("the agent's choice at step {t}"),
+                found: j.to_string(),
+                allowed: format!("an information index in 0..{} or null", infos.len()),
+            });
+        }
         let agent_view = domain.human_facing(&belief);
         if agent_view.layout() != human_belief.layout() {
             return Err(CoreError::Shape {

@@ -448,3 +448,163 @@ fn a_human_who_does_not_fit_the_domain_is_an_error() {
     let err = run(2, 3, 3).unwrap_err().to_string();
     assert!(err.contains("start belief"), "{err}");
 }
+
+#[test]
+fn a_factor_is_live_as_soon_as_one_information_on_it_is_not_silent() {
+    // (a) Per value the agent is within 1e-12 of the human; a two-value information is not.
+    let start = belief(&[vec![1e-13, 0.5 - 2e-13, 0.5 - 2e-13, 1e-13, 2e-13]]);
+    let near = belief(&[vec![
+        1e-13,
+        0.5 - 2e-13 - 9e-13,
+        0.5 - 2e-13 - 9e-13,
+        1e-13 + 9e-13,
+        2e-13 + 9e-13,
+    ]]);
+    let later = belief(&[vec![0.5, 0.0, 0.0, 0.5, 0.0]]);
+    let layout = start.layout().clone();
+    let infos = InfoSpace::new(
+        vec![
+            Information::new(0, vec![3, 4], "{3, 4}"),
+            Information::new(0, vec![0, 3], "{0, 3}"),
+        ],
+        &layout,
+    )
+    .unwrap();
+    let params = ScoreParams {
+        threshold: 0.0,
+        null: 0.0,
+        ..ScoreParams::default()
+    };
+    let score = EntropyScore::new(Weights::ones(&layout), params).unwrap();
+    let trajectory = [near, later];
+    // (b) A single-value information whose snapped marginal leaves the human's mass.
+    let start_b = belief(&[vec![0.5, 1.5e-12, 0.5 - 1.6e-12, 1e-13]]);
+    let trajectory_b = [
+        belief(&[vec![0.5 + 7e-13, 8e-13, 0.5 - 1.6e-12, 1e-13]]),
+        belief(&[vec![0.0, 0.5, 0.0, 0.5]]),
+    ];
+    let infos_b = InfoSpace::new(
+        vec![
+            Information::new(0, vec![3], "{3}"),
+            Information::new(0, vec![1], "{1}"),
+            Information::new(0, vec![0, 2], "{0, 2}"),
+        ],
+        start_b.layout(),
+    )
+    .unwrap();
+    let params_b = ScoreParams {
+        threshold: -1.0,
+        ..ScoreParams::default()
+    };
+    let score_b = EntropyScore::new(Weights::ones(start_b.layout()), params_b).unwrap();
+    let forward = identity();
+    for (start, trajectory, infos, score) in [
+        (&start, &trajectory, &infos, &score),
+        (&start_b, &trajectory_b, &infos_b, &score_b),
+    ] {
+        let problem = PlanProblem {
+            forward: &forward,
+            score,
+            start,
+            trajectory,
+            infos,
+            previous_given: false,
+        };
+        let exact = InfoPlanner::new(PlanMode::Exact { max_nodes: 1000 })
+            .plan(&problem)
+            .unwrap();
+        let brute = brute_force(&problem);
+        assert!(
+            (exact.score - brute.score).abs() < 1e-9,
+            "exact {} {:?}, brute force {} {:?}",
+            exact.score,
+            exact.infos,
+            brute.score,
+            brute.infos
+        );
+    }
+}
+
+#[test]
+fn a_layer_of_wide_beliefs_too_large_for_memory_is_an_error() {
+    // Beliefs of 2^21 values and 128 informations on distinct factors: the root's 129
+    // children would hold just over 2^28 values.
+    let layout = Layout::uniform(1 << 20, 2).unwrap();
+    let infos: Vec<Information> = (0..128).map(|k| Information::is_value(k, 0, "")).collect();
+    let infos = InfoSpace::new(infos, &layout).unwrap();
+    let start = FactoredBelief::uniform(layout.clone());
+    let mut agent = start.to_factors();
+    for f in agent.iter_mut().take(128) {
+        *f = vec![0.9, 0.1];
+    }
+    let trajectory = vec![belief(&agent); 2];
+    let score = EntropyScore::new(
+        Weights::ones(&layout),
+        ScoreParams {
+            threshold: -1.0,
+            ..ScoreParams::default()
+        },
+    )
+    .unwrap();
+    let forward = identity();
+    let problem = PlanProblem {
+        forward: &forward,
+        score: &score,
+        start: &start,
+        trajectory: &trajectory,
+        infos: &infos,
+        previous_given: false,
+    };
+    let err = InfoPlanner::new(PlanMode::Exact {
+        max_nodes: PlanMode::DEFAULT_MAX_NODES,
+    })
+    .plan(&problem)
+    .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            CoreError::LayerBeliefsTooLarge {
+                t: 1,
+                nodes: 129,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    // A layout too long is an error before its sizes are listed.
+    assert!(Layout::uniform(1 << 40, 1).is_err());
+}
+
+#[test]
+fn an_agent_choosing_an_information_the_space_lacks_is_an_error() {
+    struct Far<'a>(&'a dyn Score);
+    impl InfoAgent for Far<'_> {
+        fn planning_score(&self) -> &dyn Score {
+            self.0
+        }
+        fn choose(&mut self, _: Option<usize>, infos: &InfoSpace) -> infogive_core::runner::Choice {
+            infogive_core::runner::Choice {
+                info: Some(infos.len() + 3),
+                explored: true,
+            }
+        }
+    }
+    let forward = identity();
+    let start = FactoredBelief::uniform(Layout::uniform(1, 2).unwrap());
+    let score = EntropyScore::new(Weights::ones(start.layout()), ScoreParams::default()).unwrap();
+    let human = Human {
+        forward: &forward,
+        score: &score,
+        start: &start,
+    };
+    let err = run_episode(
+        &mut Room::new(2),
+        &human,
+        &mut Far(&score),
+        &EpisodeConfig::default(),
+        &mut NoObserver,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("the agent's choice"), "{err}");
+}

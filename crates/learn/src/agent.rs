@@ -384,17 +384,29 @@ pub struct LearningAgent {
     train_steps: usize,
 }
 
+/// The smallest `target_scale`: scores up to 1e100 (their bound) divided by it stay finite.
+pub const MIN_TARGET_SCALE: f64 = 1e-100;
+/// The largest `target_scale`.
+pub const MAX_TARGET_SCALE: f64 = 1e100;
+
 impl LearningAgent {
     /// An agent for a human belief of `belief_len` flat entries, seeded with `seed`.
     pub fn new(belief_len: usize, config: &AgentConfig, seed: u64) -> Result<Self> {
-        if !(config.target_scale.is_finite() && config.target_scale > 0.0) {
+        if !(MIN_TARGET_SCALE..=MAX_TARGET_SCALE).contains(&config.target_scale) {
             return Err(LearnError::out_of_range(
                 "target_scale",
                 config.target_scale,
-                "a finite number > 0",
+                format!("[{MIN_TARGET_SCALE:e}, {MAX_TARGET_SCALE:e}]"),
             ));
         }
         config.score.check()?;
+        if !(config.score.null_score / config.target_scale).is_finite() {
+            return Err(LearnError::out_of_range(
+                "score.null_score / target_scale",
+                config.score.null_score / config.target_scale,
+                "a finite number",
+            ));
+        }
         if config.train_steps == 0 {
             return Err(LearnError::out_of_range("train_steps", 0, ">= 1"));
         }
@@ -543,7 +555,8 @@ impl InfoAgent for LearningAgent {
     fn feedback(&mut self, t: usize, step: &ScoreInput<'_>, true_score: f64) -> Feedback {
         let noisy = self.human.noisy(true_score);
         let predicted = self.predict(step);
-        if step.given || self.learn_null {
+        // A target that is not a finite number would turn every parameter into NaN.
+        if (step.given || self.learn_null) && (noisy / self.scale).is_finite() {
             self.input.write(step, &mut self.entries, &mut self.row);
             self.data.push(&self.row, noisy / self.scale);
         }

@@ -47,25 +47,47 @@ use serde::{Deserialize, Serialize};
 /// Rows per chunk in [`Mlp::predict_batch`].
 pub const PREDICT_CHUNK: usize = 256;
 
-/// The largest hidden layer width and batch size a config may ask for.
-pub const MAX_WIDTH: usize = 1 << 20;
+/// The widest hidden layer a config may ask for.
+pub const MAX_HIDDEN_WIDTH: usize = 4096;
+/// The most hidden layers a config may ask for.
+pub const MAX_HIDDEN_LAYERS: usize = 16;
+/// The most rows a training batch may ask for.
+pub const MAX_BATCH: usize = 65_536;
+/// The most trainable parameters (weights and biases, the input layer included): 2^22, 32
+/// MiB of f64 a copy (a learning agent holds about six copies).
+pub const MAX_PARAMS: usize = 1 << 22;
+/// The most values a batch's buffers may hold: `batch × (sum of hidden widths + 1)`
+/// (activations) and `batch × input width` (the rows): 2^22, 32 MiB of f64 each.
+pub const MAX_BATCH_VALUES: usize = 1 << 22;
+/// The largest step size and ℓ2 scale: beyond them every step overflows.
+pub const MAX_RATE: f64 = 1e3;
+
+/// Trainable parameters (weights and biases) of a network with these layer widths, input
+/// side first (saturating: only compared with [`MAX_PARAMS`]).
+pub fn param_count(dims: &[usize]) -> usize {
+    dims.windows(2)
+        .map(|io| io[0].saturating_mul(io[1]).saturating_add(io[1]))
+        .fold(0, usize::saturating_add)
+}
 
 /// The network's configuration, as configs spell it; checked by [`MlpConfig::check`]
 /// (and by [`Mlp::new`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MlpConfig {
-    /// Hidden layer widths, input side first. Default `[100, 50]` (the paper's). Each in
-    /// 1..=[`MAX_WIDTH`]; an empty list gives a linear model.
+    /// Hidden layer widths, input side first. Default `[100, 50]` (the paper's). At most
+    /// [`MAX_HIDDEN_LAYERS`], each in 1..=[`MAX_HIDDEN_WIDTH`]; an empty list gives a linear
+    /// model.
     pub hidden: Vec<usize>,
     /// Activation of every hidden layer. Default sigmoid (the paper's).
     pub activation: Activation,
-    /// Gradient-descent step size, > 0. Default 0.1 (the paper's).
+    /// Gradient-descent step size, in (0, [`MAX_RATE`]]. Default 0.1 (the paper's).
     pub learning_rate: f64,
-    /// ℓ2 scale on the weights (biases excluded): the loss gains `l2 · Σ w²`; ≥ 0.
+    /// ℓ2 scale on the weights (biases excluded): the loss gains `l2 · Σ w²`; in
+    /// [0, [`MAX_RATE`]].
     /// Default 1e−7 (the paper's).
     pub l2: f64,
-    /// Rows per training step, 1..=[`MAX_WIDTH`]. Default 100 (the paper's).
+    /// Rows per training step, 1..=[`MAX_BATCH`]. Default 100 (the paper's).
     pub batch_size: usize,
     /// Seed of the weight initialization. Default 0.
     pub seed: u64,
@@ -85,36 +107,93 @@ impl Default for MlpConfig {
 }
 
 impl MlpConfig {
-    /// Checks every field's range; the error names the field (`mlp.<field>`).
+    /// Checks every field's range, and that the network behind its input layer and a
+    /// batch's activations fit the memory bounds; the error names the field (`mlp.<field>`).
     pub fn check(&self) -> Result<()> {
+        if self.hidden.len() > MAX_HIDDEN_LAYERS {
+            return Err(LearnError::out_of_range(
+                "mlp.hidden (layers)",
+                self.hidden.len(),
+                format!("at most {MAX_HIDDEN_LAYERS} layers"),
+            ));
+        }
         for (i, &h) in self.hidden.iter().enumerate() {
-            if !(1..=MAX_WIDTH).contains(&h) {
+            if !(1..=MAX_HIDDEN_WIDTH).contains(&h) {
                 return Err(LearnError::out_of_range(
                     &format!("mlp.hidden[{i}]"),
                     h,
-                    format!("1..={MAX_WIDTH}"),
+                    format!("1..={MAX_HIDDEN_WIDTH}"),
                 ));
             }
         }
-        if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
+        if !(self.learning_rate > 0.0 && self.learning_rate <= MAX_RATE) {
             return Err(LearnError::out_of_range(
                 "mlp.learning_rate",
                 self.learning_rate,
-                "a finite number > 0",
+                format!("(0, {MAX_RATE}]"),
             ));
         }
-        if !(self.l2.is_finite() && self.l2 >= 0.0) {
+        if !(self.l2 >= 0.0 && self.l2 <= MAX_RATE) {
             return Err(LearnError::out_of_range(
                 "mlp.l2",
                 self.l2,
-                "a finite number >= 0",
+                format!("[0, {MAX_RATE}]"),
             ));
         }
-        if !(1..=MAX_WIDTH).contains(&self.batch_size) {
+        if !(1..=MAX_BATCH).contains(&self.batch_size) {
             return Err(LearnError::out_of_range(
                 "mlp.batch_size",
                 self.batch_size,
-                format!("1..={MAX_WIDTH}"),
+                format!("1..={MAX_BATCH}"),
+            ));
+        }
+        let mut dims = self.hidden.clone();
+        dims.push(1);
+        let params = param_count(&dims);
+        if params > MAX_PARAMS {
+            return Err(LearnError::out_of_range(
+                "mlp.hidden (parameters after the input layer)",
+                params,
+                format!("at most {MAX_PARAMS}"),
+            ));
+        }
+        let activations = self
+            .batch_size
+            .saturating_mul(self.hidden.iter().sum::<usize>() + 1);
+        if activations > MAX_BATCH_VALUES {
+            return Err(LearnError::out_of_range(
+                "mlp.batch_size × (sum of hidden widths + 1)",
+                activations,
+                format!("at most {MAX_BATCH_VALUES}"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// [`MlpConfig::check`], and the bounds that need the input width: all parameters, and
+    /// a batch's rows.
+    pub fn check_for_input(&self, input_width: usize) -> Result<()> {
+        self.check()?;
+        if input_width == 0 {
+            return Err(LearnError::out_of_range("mlp input width", 0, ">= 1"));
+        }
+        let mut dims = vec![input_width];
+        dims.extend_from_slice(&self.hidden);
+        dims.push(1);
+        let params = param_count(&dims);
+        if params > MAX_PARAMS {
+            return Err(LearnError::out_of_range(
+                "mlp parameters (the input layer included)",
+                params,
+                format!("at most {MAX_PARAMS}"),
+            ));
+        }
+        let rows = self.batch_size.saturating_mul(input_width);
+        if rows > MAX_BATCH_VALUES {
+            return Err(LearnError::out_of_range(
+                "mlp.batch_size × input width",
+                rows,
+                format!("at most {MAX_BATCH_VALUES}"),
             ));
         }
         Ok(())
@@ -188,14 +267,7 @@ impl Mlp {
     /// biases start at 0. The RNG is ChaCha8 seeded with `config.seed`, drawn layer by
     /// layer in column-major order, so a seed fixes the network on every platform.
     pub fn new(input_width: usize, config: &MlpConfig) -> Result<Self> {
-        config.check()?;
-        if !(1..=MAX_WIDTH).contains(&input_width) {
-            return Err(LearnError::out_of_range(
-                "mlp input width",
-                input_width,
-                format!("1..={MAX_WIDTH}"),
-            ));
-        }
+        config.check_for_input(input_width)?;
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
         let mut dims = vec![input_width];
         dims.extend_from_slice(&config.hidden);

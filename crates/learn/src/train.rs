@@ -200,8 +200,9 @@ impl EpsilonSchedule {
         })
     }
 
-    /// ε after `episodes` episodes since the last reset.
+    /// ε after `episodes` episodes since the last reset (a negative count is 0).
     pub fn at(&self, episodes: f64) -> f64 {
+        let episodes = episodes.max(0.0);
         if self.start <= self.end {
             return self.start;
         }
@@ -258,10 +259,11 @@ pub struct NoisyHuman {
 }
 
 impl NoisyHuman {
-    /// Noise of standard deviation `sigma` (finite, ≥ 0; 0 gives the true score).
+    /// Noise of standard deviation `sigma` (in [0, 1e100], the scores' own bound; 0 gives
+    /// the true score).
     pub fn new(sigma: f64, seed: u64) -> Result<Self> {
-        let bad = || LearnError::out_of_range("noise.sigma", sigma, "a finite number >= 0");
-        if !(sigma.is_finite() && sigma >= 0.0) {
+        let bad = || LearnError::out_of_range("noise.sigma", sigma, "a number in [0, 1e100]");
+        if !(0.0..=1e100).contains(&sigma) {
             return Err(bad());
         }
         let noise = Normal::new(0.0, sigma).map_err(|_| bad())?;
@@ -323,9 +325,10 @@ impl OnlineLearner {
     }
 
     /// Line 8: stores `(B_H, B_H', s̃)` as a feature row. Null steps are skipped (returns
-    /// false) unless the null score is learned.
+    /// false) unless the null score is learned, and so is a score that is not a finite
+    /// number (it would turn every parameter into NaN).
     pub fn record(&mut self, input: &ScoreInput<'_>, noisy_score: f64) -> bool {
-        if !input.given && !self.score_config.learn_null {
+        if (!input.given && !self.score_config.learn_null) || !noisy_score.is_finite() {
             return false;
         }
         self.features.write(

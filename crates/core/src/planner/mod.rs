@@ -50,6 +50,10 @@ use serde::Serialize;
 /// it is [`CoreError::LayerTooLarge`], not an allocation the machine cannot make.
 pub const MAX_LAYER_CANDIDATES: usize = 1 << 25;
 
+/// The most belief values one layer's nodes may hold together (each node keeps its whole
+/// belief): 2^28, 2 GiB of f64; a layer past it is [`CoreError::LayerBeliefsTooLarge`].
+pub const MAX_LAYER_BELIEF_VALUES: usize = 1 << 28;
+
 /// How the planner searches the DAG.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum PlanMode {

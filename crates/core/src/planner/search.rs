@@ -11,7 +11,7 @@ use super::ranking::{Ranking, key_of_rank};
 use super::twins::Twins;
 use super::walk::{AssumedMerges, Walk, WalkBuffers, WalkInput, walk_layer};
 use super::{InfoPlan, PlanMode, PlanProblem, PlanStats};
-use crate::belief::{FactoredBelief, Layout};
+use crate::belief::Layout;
 use crate::error::{CoreError, Result};
 use crate::score::EntropyScore;
 use std::sync::Mutex;
@@ -160,6 +160,23 @@ impl InfoPlanner {
             .forward
             .is_identity()
             .then(|| LiveFactors::new(factors));
+        // Each information's mass under B_H⁰, summed as the expansion sums a node's.
+        let start_masses: Vec<f64> = if live.is_some() {
+            problem
+                .infos
+                .iter()
+                .map(|info| {
+                    let dist = problem.start.factor(info.factor);
+                    let mut m = 0.0;
+                    for &v in &info.values {
+                        m += dist[v];
+                    }
+                    m
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
 
         let (limit, exact) = match self.mode {
             PlanMode::Exact { max_nodes } => (max_nodes, true),
@@ -185,10 +202,6 @@ impl InfoPlanner {
         let mut sharded_before = None;
         let mut warm: Option<WarmPool> = None;
         for (t, agent) in problem.trajectory.iter().enumerate() {
-            if let Some(live) = &mut live {
-                live.advance(agent, problem.start);
-            }
-            let silent_outside = live.as_ref().and_then(|l| l.silent_outside(&factor_infos));
             // Ranks: null first, then informations by marginal descending, index ascending.
             self.ranking.advance(
                 t,
@@ -197,6 +210,10 @@ impl InfoPlanner {
                 problem.infos,
                 &factor_infos,
             );
+            if let Some(live) = &mut live {
+                live.advance(&self.ranking.marginals, &start_masses, &factor_infos);
+            }
+            let silent_outside = live.as_ref().and_then(|l| l.silent_outside(&factor_infos));
             let n_nodes = self.current.len();
             let edges = problem.infos.len() + 1;
             if n_nodes.saturating_mul(edges) > super::MAX_LAYER_CANDIDATES {
@@ -205,6 +222,14 @@ impl InfoPlanner {
                     nodes: n_nodes,
                     edges,
                     allowed: super::MAX_LAYER_CANDIDATES,
+                });
+            }
+            if n_nodes.saturating_mul(width) > super::MAX_LAYER_BELIEF_VALUES {
+                return Err(CoreError::LayerBeliefsTooLarge {
+                    t,
+                    nodes: n_nodes,
+                    width,
+                    allowed: super::MAX_LAYER_BELIEF_VALUES,
                 });
             }
             // Small layers stay on this thread: handing them to the pool costs more than it saves.
@@ -691,10 +716,11 @@ fn expected_take(hints: &[usize], g: usize) -> usize {
     seen + seen / 4 + 2
 }
 
-/// With an identity T_H, the factors on which τ has so far left the human's start belief.
-/// On every other factor the human's belief is still the start's, and so is each
-/// information's marginal under τ: Jeffrey's rule is the identity there, and all those
-/// informations are silent.
+/// With an identity T_H, the factors on which some information's marginal under τ has so far
+/// differed from its mass under B_H⁰ by more than `IDENTITY_TOLERANCE` (the test the
+/// expansion applies). On every other factor no information was ever told, so every node's
+/// factor is still the start's, and every information on it is silent: Jeffrey's rule is
+/// the identity there.
 struct LiveFactors {
     live: Vec<bool>,
     list: Vec<usize>,
@@ -708,16 +734,16 @@ impl LiveFactors {
         }
     }
 
-    /// Marks live every factor on which `agent` differs from `start`.
-    fn advance(&mut self, agent: &FactoredBelief, start: &FactoredBelief) {
+    /// Marks live every factor with an information whose marginal now (`marginals`, as the
+    /// expansion takes them) is not silent against its mass under B_H⁰ (`start_masses`).
+    fn advance(&mut self, marginals: &[f64], start_masses: &[f64], factor_infos: &[Vec<u32>]) {
         let mut added = false;
         for (k, is_live) in self.live.iter_mut().enumerate() {
             if !*is_live
-                && agent
-                    .factor(k)
-                    .iter()
-                    .zip(start.factor(k))
-                    .any(|(a, b)| (a - b).abs() > crate::human::IDENTITY_TOLERANCE)
+                && factor_infos[k].iter().any(|&j| {
+                    let j = j as usize;
+                    (marginals[j] - start_masses[j]).abs() > crate::human::IDENTITY_TOLERANCE
+                })
             {
                 *is_live = true;
                 added = true;

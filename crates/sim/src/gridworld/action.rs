@@ -44,7 +44,7 @@ impl fmt::Display for Dir {
 
 /// The name of type index `t` (0-based): `T1` for 0.
 pub fn type_name(t: usize) -> String {
-    format!("T{}", t + 1)
+    format!("T{}", t as u128 + 1)
 }
 
 /// An environment action. Types are 0-based indices: `Detect(0)` displays as `Detect(T1)`.
@@ -62,8 +62,8 @@ impl fmt::Display for GridAction {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             GridAction::Move(d) => write!(f, "Move({d})"),
-            GridAction::Detect(t) => write!(f, "Detect(T{})", t + 1),
-            GridAction::Recover(t) => write!(f, "Recover(T{})", t + 1),
+            GridAction::Detect(t) => write!(f, "Detect(T{})", *t as u128 + 1),
+            GridAction::Recover(t) => write!(f, "Recover(T{})", *t as u128 + 1),
         }
     }
 }

@@ -41,8 +41,26 @@ pub struct EvidenceRecord {
     pub seen: Vec<usize>,
 }
 
+/// The most negative-evidence records a belief keeps; past it the oldest are dropped, and
+/// re-seeding no longer avoids what they saw (Table 1's episodes hold a few dozen).
+pub const MAX_EVIDENCE_RECORDS: usize = 16_384;
+
+/// The most depth-image bytes a belief's records may hold (64 MiB: 256 images of the
+/// largest, 256 × 256 pixels); past it the oldest records are dropped.
+pub const MAX_EVIDENCE_DEPTH_BYTES: usize = 64 << 20;
+
+impl EvidenceRecord {
+    fn depth_bytes(&self) -> usize {
+        self.depth
+            .as_ref()
+            .map_or(0, |d| d.depths_m.len() * std::mem::size_of::<f32>())
+    }
+}
+
 /// The agent's belief: the pose, per-object particle filters, which objects are recovered,
-/// and the negative-evidence records used for re-seeding.
+/// and the negative-evidence records used for re-seeding (the newest, within
+/// [`MAX_EVIDENCE_RECORDS`] and [`MAX_EVIDENCE_DEPTH_BYTES`], so that a long episode's
+/// memory stays bounded).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ZonesBelief {
     pub(super) pose: usize,
@@ -55,6 +73,8 @@ pub struct ZonesBelief {
     pub(super) zones: Vec<u16>,
     pub(super) recovered: Vec<bool>,
     pub(super) history: Vec<Arc<EvidenceRecord>>,
+    /// The depth-image bytes of `history`.
+    pub(super) history_depth_bytes: usize,
     pub(super) cache: ObjectCache,
 }
 
@@ -150,6 +170,7 @@ impl ZonesBelief {
             zones: Vec::with_capacity(total),
             recovered: vec![false; n_objects],
             history: Vec::new(),
+            history_depth_bytes: 0,
             cache: ObjectCache::new(n_objects, scene.n_zones()),
         };
         for _ in 0..total {
@@ -229,6 +250,21 @@ impl ZonesBelief {
     /// The negative-evidence records so far.
     pub fn history(&self) -> &[Arc<EvidenceRecord>] {
         &self.history
+    }
+
+    /// Adds a step's negative evidence, dropping the oldest records past the bounds.
+    pub(super) fn push_evidence(&mut self, rec: Arc<EvidenceRecord>) {
+        self.history_depth_bytes += rec.depth_bytes();
+        self.history.push(rec);
+        let mut dropped = 0;
+        while dropped + 1 < self.history.len()
+            && (self.history.len() - dropped > MAX_EVIDENCE_RECORDS
+                || self.history_depth_bytes > MAX_EVIDENCE_DEPTH_BYTES)
+        {
+            self.history_depth_bytes -= self.history[dropped].depth_bytes();
+            dropped += 1;
+        }
+        self.history.drain(..dropped);
     }
 
     /// True when no weight is NaN or infinite and every object's weights sum to 1 (±1e-9).

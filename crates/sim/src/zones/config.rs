@@ -286,7 +286,7 @@ impl ZonesConfig {
             C(0.2),
         )?;
         check_f("object_gap_m", self.object_gap_m, C(0.0), C(1.0))?;
-        check_f("drop_height_m", self.drop_height_m, C(0.0), C(0.5))?;
+        check_f("drop_height_m", self.drop_height_m, C(0.001), C(0.5))?;
         check_f("friction", self.friction, C(0.0), C(10.0))?;
         check_f("settle_speed_mps", self.settle_speed_mps, O(0.0), C(1.0))?;
         check_u("settle_quiet_steps", self.settle_quiet_steps, 1, 1000)?;

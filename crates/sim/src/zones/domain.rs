@@ -281,7 +281,7 @@ impl Domain for ZonesDomain {
         observation: &ZonesObservation,
     ) {
         match observation {
-            ZonesObservation::Moved { pose } => self.filter.apply_move(b, *pose),
+            ZonesObservation::Moved { pose } => self.filter.apply_move(&self.scene, b, *pose),
             ZonesObservation::Detect(d) => self.filter.apply_detect(&self.scene, b, d),
             ZonesObservation::Recover { recovered } => {
                 self.filter

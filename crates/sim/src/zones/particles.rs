@@ -130,8 +130,12 @@ impl ParticleFilter {
     }
 
     /// `Move(p)`.
-    pub(crate) fn apply_move(&self, b: &mut ZonesBelief, p: usize) {
-        b.pose = p;
+    /// An observed move to a pose the scene does not have (`execute` never reports one) is
+    /// not applied: the belief stays at its pose.
+    pub(crate) fn apply_move(&self, scene: &Scene, b: &mut ZonesBelief, p: usize) {
+        if p < scene.n_poses() {
+            b.pose = p;
+        }
     }
 
     /// `Detect` with observation `obs` at the belief's pose.
@@ -150,7 +154,7 @@ impl ParticleFilter {
             depth: obs.depth.clone(),
             seen,
         });
-        b.history.push(rec.clone());
+        b.push_evidence(rec.clone());
         for o in 0..b.n_objects() {
             if b.recovered[o] {
                 continue;
@@ -195,7 +199,7 @@ impl ParticleFilter {
                     depth: None,
                     seen: Vec::new(),
                 });
-                b.history.push(rec.clone());
+                b.push_evidence(rec.clone());
                 for o in 0..b.n_objects() {
                     if !b.recovered[o] {
                         self.negative(scene, b, o, &rec);
@@ -458,7 +462,7 @@ mod tests {
         let mut checked = 0;
         for step in 0..60 {
             let pose = step % scene.n_poses();
-            filter.apply_move(&mut b, pose);
+            filter.apply_move(&scene, &mut b, pose);
             let seen = if step % 7 == 3 {
                 let (_, x, y) = scene.sample_uniform(&mut rng);
                 vec![Detection {

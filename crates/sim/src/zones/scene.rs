@@ -185,19 +185,21 @@ impl Cone {
     /// forward axis ≤ half-angle) and within range.
     #[inline]
     pub fn project(&self, pose: &SensorPose, p: V3) -> Option<ConePoint> {
+        // Written so that a NaN coordinate fails every test: such a point is in no cone.
         let q = sub(p, pose.position_m);
         let z = dot(q, pose.forward);
-        if z <= 0.0 {
+        if z.is_nan() || z <= 0.0 {
             return None;
         }
         let d2 = dot(q, q);
-        if d2 > self.range_m * self.range_m {
+        if d2.is_nan() || d2 > self.range_m * self.range_m {
             return None;
         }
         let s = 1.0 / (z * self.tan_half);
         let u = dot(q, pose.right) * s;
         let v = dot(q, pose.up) * s;
-        if u * u + v * v > 1.0 {
+        let r2 = u * u + v * v;
+        if r2.is_nan() || r2 > 1.0 {
             return None;
         }
         Some(ConePoint {

@@ -1,0 +1,108 @@
+//! Input a user of the domains may hand them directly, which once panicked later or grew
+//! without bound: a move to a pose the scene lacks, a NaN point in a cone, a type index at
+//! the top of its range, a zero drop height, and an endless stream of Detects.
+
+use infogive_core::domain::Domain;
+use infogive_sim::gridworld::{GridAction, GridConfig, GridDomain};
+use infogive_sim::zones::belief::{MAX_EVIDENCE_DEPTH_BYTES, MAX_EVIDENCE_RECORDS};
+use infogive_sim::zones::{
+    DepthImage, DetectObservation, ZonesAction, ZonesConfig, ZonesDomain, ZonesObservation,
+};
+use std::sync::Arc;
+
+#[test]
+fn a_move_to_a_pose_the_scene_lacks_leaves_the_belief_where_it_was() {
+    let mut d = ZonesDomain::new(ZonesConfig::default(), 7).unwrap();
+    let b = d.initial_belief();
+    let far = d.scene().n_poses() + 5;
+    let moved = d.update(
+        &b,
+        &ZonesAction::Move(0),
+        &ZonesObservation::Moved { pose: far },
+    );
+    assert_eq!(moved.pose(), b.pose());
+    // Planning and sensing from it work as from the start.
+    assert!(!d.plan_actions(&moved).is_empty());
+    let empty = ZonesObservation::Detect(DetectObservation {
+        seen: Vec::new(),
+        depth: None,
+    });
+    let after = d.update(&moved, &ZonesAction::Detect, &empty);
+    assert!(after.particles(0).weights.iter().all(|w| w.is_finite()));
+}
+
+#[test]
+fn a_nan_point_is_in_no_cone() {
+    let d = ZonesDomain::new(ZonesConfig::default(), 1).unwrap();
+    let s = d.scene();
+    for pose in &s.poses {
+        for p in [
+            [f64::NAN, 0.0, 0.8],
+            [1.0, f64::NAN, 0.8],
+            [f64::INFINITY, 0.0, 0.8],
+        ] {
+            assert!(!s.view.contains(pose, p) && !s.reach.contains(pose, p));
+        }
+    }
+}
+
+#[test]
+fn the_largest_type_index_is_a_typed_error_not_an_overflow() {
+    let mut g = GridDomain::new(GridConfig::new(3, 1), 0).unwrap();
+    let err = g.execute(&GridAction::Recover(usize::MAX)).unwrap_err();
+    assert!(err.to_string().contains("18446744073709551616"), "{err}");
+    assert_eq!(
+        GridAction::Detect(usize::MAX).to_string(),
+        "Detect(T18446744073709551616)"
+    );
+}
+
+#[test]
+fn a_zero_drop_height_is_out_of_range_rather_than_a_placement_that_always_fails() {
+    let zero = ZonesConfig {
+        drop_height_m: 0.0,
+        ..ZonesConfig::default()
+    };
+    let err = zero.validate().unwrap_err().to_string();
+    assert!(err.contains("zones.drop_height_m"), "{err}");
+    let least = ZonesConfig {
+        drop_height_m: 0.001,
+        ..ZonesConfig::default()
+    };
+    assert!(ZonesDomain::new(least, 3).is_ok());
+}
+
+#[test]
+fn the_negative_evidence_kept_is_bounded() {
+    let cfg = ZonesConfig {
+        depth_pixels: 256,
+        ..ZonesConfig::default()
+    };
+    let side = cfg.depth_pixels;
+    let mut d = ZonesDomain::new(cfg, 2).unwrap();
+    let mut b = d.initial_belief();
+    let detect = ZonesObservation::Detect(DetectObservation {
+        seen: Vec::new(),
+        depth: Some(Arc::new(DepthImage {
+            side,
+            depths_m: vec![0.05; side * side],
+        })),
+    });
+    let image_bytes = side * side * 4;
+    let most = MAX_EVIDENCE_DEPTH_BYTES / image_bytes;
+    for _ in 0..most + 40 {
+        d.update_in_place(&mut b, &ZonesAction::Detect, &detect);
+    }
+    assert_eq!(
+        b.history().len(),
+        most,
+        "the newest records within the byte bound"
+    );
+    // Records without an image are bounded by count.
+    let miss = ZonesObservation::Recover { recovered: None };
+    for _ in 0..MAX_EVIDENCE_RECORDS + 10 {
+        d.update_in_place(&mut b, &ZonesAction::Recover, &miss);
+    }
+    assert_eq!(b.history().len(), MAX_EVIDENCE_RECORDS);
+    assert!(b.history().iter().all(|r| r.depth.is_none()));
+}
