@@ -25,6 +25,42 @@ fn all_finite(b: &FactoredBelief) -> bool {
         .all(|p| p.is_finite() && (0.0..=1.0).contains(p))
 }
 
+/// The problem of planning `trajectory` from `start` (no information the step before).
+fn problem<'a>(
+    forward: &'a dyn ForwardModel,
+    score: &'a dyn Score,
+    start: &'a FactoredBelief,
+    trajectory: &'a [FactoredBelief],
+    infos: &'a InfoSpace,
+) -> PlanProblem<'a> {
+    PlanProblem {
+        forward,
+        score,
+        start,
+        trajectory,
+        infos,
+        previous_given: false,
+    }
+}
+
+fn exact(problem: &PlanProblem<'_>, max_nodes: usize) -> infogive_core::Result<InfoPlan> {
+    InfoPlanner::new(PlanMode::Exact { max_nodes }).plan(problem)
+}
+
+/// Asserts that exact search scores what brute force does.
+fn assert_exact_is_brute(problem: &PlanProblem<'_>, what: &str) {
+    let exact = exact(problem, 100_000).unwrap();
+    let brute = brute_force(problem);
+    assert!(
+        (exact.score - brute.score).abs() <= 1e-9 * brute.score.abs().max(1.0),
+        "{what}: exact {} {:?}, brute force {} {:?}",
+        exact.score,
+        exact.infos,
+        brute.score,
+        brute.infos
+    );
+}
+
 #[test]
 fn subnormal_mass_on_the_told_side_is_spread_not_divided_by() {
     // q / 5e-324 overflows: the side's mass counts as none, and q is spread over it.
@@ -56,20 +92,10 @@ fn subnormal_mass_on_the_told_side_is_spread_not_divided_by() {
     let score = EntropyScore::new(Weights::ones(&layout), ScoreParams::default()).unwrap();
     let trajectory = [belief(&[vec![1.0, 0.0, 0.0, 0.0]])];
     let forward = identity();
-    let problem = PlanProblem {
-        forward: &forward,
-        score: &score,
-        start: &start,
-        trajectory: &trajectory,
-        infos: &infos,
-        previous_given: false,
-    };
-    let plan = InfoPlanner::new(PlanMode::Exact { max_nodes: 1000 })
-        .plan(&problem)
-        .unwrap();
-    let brute = brute_force(&problem);
-    assert!(plan.score.is_finite() && brute.score.is_finite());
-    assert!((plan.score - brute.score).abs() < 1e-9);
+    let problem = problem(&forward, &score, &start, &trajectory, &infos);
+    let plan = exact(&problem, 1000).unwrap();
+    assert!(plan.score.is_finite() && brute_force(&problem).score.is_finite());
+    assert_exact_is_brute(&problem, "subnormal start");
 }
 
 #[test]
@@ -133,26 +159,8 @@ fn exact_search_equals_brute_force_when_the_agent_rules_values_out() {
             .map(|_| belief_with_zeros(&mut rng, size))
             .collect();
         let start = belief_with_zeros(&mut rng, size);
-        let problem = PlanProblem {
-            forward: &forward,
-            score: &score,
-            start: &start,
-            trajectory: &trajectory,
-            infos: &infos,
-            previous_given: false,
-        };
-        let exact = InfoPlanner::new(PlanMode::Exact { max_nodes: 100_000 })
-            .plan(&problem)
-            .unwrap();
-        let brute = brute_force(&problem);
-        assert!(
-            (exact.score - brute.score).abs() <= 1e-9 * brute.score.abs().max(1.0),
-            "case {case}: exact {} ({:?}) against brute force {} ({:?})",
-            exact.score,
-            exact.infos,
-            brute.score,
-            brute.infos
-        );
+        let problem = problem(&forward, &score, &start, &trajectory, &infos);
+        assert_exact_is_brute(&problem, &format!("case {case}"));
     }
 }
 
@@ -187,26 +195,8 @@ fn twins_stay_exact_when_a_complement_is_certain_up_to_rounding() {
         let trajectory: Vec<FactoredBelief> = (0..3)
             .map(|_| residue_beliefs[rng.random_range(0..residue_beliefs.len())].clone())
             .collect();
-        let problem = PlanProblem {
-            forward: &forward,
-            score: &score,
-            start: &start,
-            trajectory: &trajectory,
-            infos: &infos,
-            previous_given: false,
-        };
-        let exact = InfoPlanner::new(PlanMode::Exact { max_nodes: 1000 })
-            .plan(&problem)
-            .unwrap();
-        let brute = brute_force(&problem);
-        assert!(
-            (exact.score - brute.score).abs() < 1e-9,
-            "case {case}: exact {} {:?}, brute force {} {:?}",
-            exact.score,
-            exact.infos,
-            brute.score,
-            brute.infos
-        );
+        let problem = problem(&forward, &score, &start, &trajectory, &infos);
+        assert_exact_is_brute(&problem, &format!("case {case}"));
     }
 }
 
@@ -241,14 +231,7 @@ fn informations_that_do_not_fit_are_errors() {
     let score = EntropyScore::new(Weights::ones(&layout), ScoreParams::default()).unwrap();
     let trajectory = [belief(&[vec![0.0, 0.0, 0.5, 0.5]])];
     let forward = identity();
-    let problem = PlanProblem {
-        forward: &forward,
-        score: &score,
-        start: &h,
-        trajectory: &trajectory,
-        infos: &infos,
-        previous_given: false,
-    };
+    let problem = problem(&forward, &score, &h, &trajectory, &infos);
     let err = InfoPlanner::new(PlanMode::default())
         .plan(&problem)
         .unwrap_err()
@@ -317,19 +300,8 @@ fn a_layer_too_large_for_memory_is_an_error_and_a_huge_beam_is_fine() {
         .collect();
     let start = FactoredBelief::uniform(layout);
     let forward = identity();
-    let problem = PlanProblem {
-        forward: &forward,
-        score: &score,
-        start: &start,
-        trajectory: &trajectory,
-        infos: &infos,
-        previous_given: false,
-    };
-    let err = InfoPlanner::new(PlanMode::Exact {
-        max_nodes: PlanMode::DEFAULT_MAX_NODES,
-    })
-    .plan(&problem)
-    .unwrap_err();
+    let many = problem(&forward, &score, &start, &trajectory, &infos);
+    let err = exact(&many, PlanMode::DEFAULT_MAX_NODES).unwrap_err();
     assert!(
         matches!(err, CoreError::LayerTooLarge { t: 1, .. }),
         "{err}"
@@ -340,14 +312,7 @@ fn a_layer_too_large_for_memory_is_an_error_and_a_huge_beam_is_fine() {
     let infos = InfoSpace::new(vec![Information::is_value(0, 0, "At(0)")], &small).unwrap();
     let score = EntropyScore::new(Weights::ones(&small), ScoreParams::default()).unwrap();
     let trajectory = [belief(&[vec![1.0, 0.0]])];
-    let problem = PlanProblem {
-        forward: &forward,
-        score: &score,
-        start: &start,
-        trajectory: &trajectory,
-        infos: &infos,
-        previous_given: false,
-    };
+    let problem = problem(&forward, &score, &start, &trajectory, &infos);
     let plan = InfoPlanner::new(PlanMode::Pruned {
         beam_width: usize::MAX,
     })
@@ -502,26 +467,8 @@ fn a_factor_is_live_as_soon_as_one_information_on_it_is_not_silent() {
         (&start, &trajectory, &infos, &score),
         (&start_b, &trajectory_b, &infos_b, &score_b),
     ] {
-        let problem = PlanProblem {
-            forward: &forward,
-            score,
-            start,
-            trajectory,
-            infos,
-            previous_given: false,
-        };
-        let exact = InfoPlanner::new(PlanMode::Exact { max_nodes: 1000 })
-            .plan(&problem)
-            .unwrap();
-        let brute = brute_force(&problem);
-        assert!(
-            (exact.score - brute.score).abs() < 1e-9,
-            "exact {} {:?}, brute force {} {:?}",
-            exact.score,
-            exact.infos,
-            brute.score,
-            brute.infos
-        );
+        let problem = problem(&forward, score, start, trajectory, infos);
+        assert_exact_is_brute(&problem, "a review's case");
     }
 }
 
@@ -547,19 +494,8 @@ fn a_layer_of_wide_beliefs_too_large_for_memory_is_an_error() {
     )
     .unwrap();
     let forward = identity();
-    let problem = PlanProblem {
-        forward: &forward,
-        score: &score,
-        start: &start,
-        trajectory: &trajectory,
-        infos: &infos,
-        previous_given: false,
-    };
-    let err = InfoPlanner::new(PlanMode::Exact {
-        max_nodes: PlanMode::DEFAULT_MAX_NODES,
-    })
-    .plan(&problem)
-    .unwrap_err();
+    let problem = problem(&forward, &score, &start, &trajectory, &infos);
+    let err = exact(&problem, PlanMode::DEFAULT_MAX_NODES).unwrap_err();
     assert!(
         matches!(
             err,
