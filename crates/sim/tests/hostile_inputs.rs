@@ -106,3 +106,18 @@ fn the_negative_evidence_kept_is_bounded() {
     assert_eq!(b.history().len(), MAX_EVIDENCE_RECORDS);
     assert!(b.history().iter().all(|r| r.depth.is_none()));
 }
+
+#[test]
+fn a_depth_image_short_of_its_pixels_occludes_nothing_where_it_has_none() {
+    let mut d = ZonesDomain::new(ZonesConfig::default(), 4).unwrap();
+    let b = d.initial_belief();
+    for (side, depths_m) in [(24, Vec::new()), (0, Vec::new()), (24, vec![0.5; 10])] {
+        let detect = ZonesObservation::Detect(DetectObservation {
+            seen: Vec::new(),
+            depth: Some(Arc::new(DepthImage { side, depths_m })),
+        });
+        let after = d.update(&b, &ZonesAction::Detect, &detect);
+        let total: f64 = after.particles(0).weights.iter().sum();
+        assert!((total - 1.0).abs() < 1e-9, "side {side}: {total}");
+    }
+}

@@ -66,15 +66,19 @@ impl DepthImage {
     #[inline]
     pub fn pixel(&self, u: f64, v: f64) -> usize {
         let s = self.side as f64;
-        let j = (((u + 1.0) * 0.5 * s) as isize).clamp(0, self.side as isize - 1) as usize;
-        let i = (((v + 1.0) * 0.5 * s) as isize).clamp(0, self.side as isize - 1) as usize;
+        let last = self.side.max(1) as isize - 1;
+        let j = (((u + 1.0) * 0.5 * s) as isize).clamp(0, last) as usize;
+        let i = (((v + 1.0) * 0.5 * s) as isize).clamp(0, last) as usize;
         i * self.side + j
     }
 
-    /// The depth at image point (u, v), metres.
+    /// The depth at image point (u, v), metres; infinite (nothing in the way) where an
+    /// image whose pixels do not fill `side × side` has none.
     #[inline]
     pub fn depth_at(&self, u: f64, v: f64) -> f64 {
-        f64::from(self.depths_m[self.pixel(u, v)])
+        self.depths_m
+            .get(self.pixel(u, v))
+            .map_or(f64::INFINITY, |&d| f64::from(d))
     }
 
     /// The image point (u, v) at the centre of pixel `(i, j)`.
