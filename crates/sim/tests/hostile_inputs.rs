@@ -121,3 +121,28 @@ fn a_depth_image_short_of_its_pixels_occludes_nothing_where_it_has_none() {
         assert!((total - 1.0).abs() < 1e-9, "side {side}: {total}");
     }
 }
+
+#[test]
+#[should_panic(expected = "a belief belongs to the domain that made it")]
+fn a_zones_belief_of_another_domain_is_refused_by_name() {
+    let mut three = ZonesDomain::new(
+        ZonesConfig {
+            n_objects: 3,
+            ..ZonesConfig::default()
+        },
+        1,
+    )
+    .unwrap();
+    let foreign = three.initial_belief();
+    let mut five = ZonesDomain::new(ZonesConfig::default(), 1).unwrap();
+    five.plan_actions(&foreign);
+}
+
+#[test]
+#[should_panic(expected = "a belief belongs to the domain that made it")]
+fn a_grid_belief_of_another_domain_is_refused_by_name() {
+    let mut small = GridDomain::new(GridConfig::new(2, 1), 0).unwrap();
+    let foreign = small.initial_belief();
+    let large = GridDomain::new(GridConfig::new(5, 1), 0).unwrap();
+    large.human_facing(&foreign);
+}

@@ -128,6 +128,21 @@ fn sensor_rng(seed: u64) -> ChaCha8Rng {
 }
 
 impl GridDomain {
+    /// Panics with a clear message on a belief another domain made (its grid or types
+    /// differ): the `Domain` methods return no error, and a belief belongs to the domain
+    /// that built it.
+    fn check_belief(&self, b: &GridBelief) {
+        let (mine, its) = (
+            (self.layout.len(), self.config.values_per_cell()),
+            (b.probs.len(), b.values_per_cell()),
+        );
+        assert_eq!(
+            its, mine,
+            "a gridworld belief of (values, values per cell) = {its:?} handed to a domain of \
+             {mine:?}: a belief belongs to the domain that made it"
+        );
+    }
+
     /// A random world from `seed`: M distinct uniformly random cells, uniformly random types.
     /// The same seed also seeds the sensor noise (on its own stream).
     pub fn new(config: GridConfig, seed: u64) -> Result<Self, GridError> {
@@ -334,6 +349,7 @@ impl Domain for GridDomain {
     }
 
     fn human_facing(&self, belief: &GridBelief) -> FactoredBelief {
+        self.check_belief(belief);
         FactoredBelief::from_flat(
             self.layout.clone(),
             belief.probs.clone(),
@@ -343,10 +359,12 @@ impl Domain for GridDomain {
     }
 
     fn plan_actions(&mut self, belief: &GridBelief) -> Vec<GridAction> {
+        self.check_belief(belief);
         self.planner.plan(&self.model, belief)
     }
 
     fn predict(&mut self, belief: &GridBelief, action: &GridAction) -> GridObservation {
+        self.check_belief(belief);
         self.model.predict(belief, action)
     }
 
@@ -356,6 +374,7 @@ impl Domain for GridDomain {
         action: &GridAction,
         observation: &GridObservation,
     ) -> GridBelief {
+        self.check_belief(belief);
         let mut next = belief.clone();
         self.model.update_in_place(&mut next, action, observation);
         next
@@ -367,6 +386,7 @@ impl Domain for GridDomain {
         action: &GridAction,
         observation: &GridObservation,
     ) {
+        self.check_belief(belief);
         self.model.update_in_place(belief, action, observation);
     }
 

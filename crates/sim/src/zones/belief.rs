@@ -192,6 +192,11 @@ impl ZonesBelief {
         self.recovered.len()
     }
 
+    /// Number of zones (tables) the belief is over.
+    pub fn n_zones(&self) -> usize {
+        self.n_zones
+    }
+
     /// Particles per object.
     pub fn particles_per_object(&self) -> usize {
         self.n

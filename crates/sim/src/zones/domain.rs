@@ -181,6 +181,23 @@ impl ZonesDomain {
         self.filter.visible(&self.scene, &rec, point)
     }
 
+    /// Panics with a clear message on a belief another domain made: its shape (objects,
+    /// particles, zones) says so. The `Domain` methods return no error, and a belief
+    /// belongs to the domain that built it.
+    fn check_belief(&self, b: &ZonesBelief) {
+        let mine = (
+            self.config.n_objects,
+            self.config.particles_per_object,
+            self.config.n_zones,
+        );
+        let its = (b.n_objects(), b.particles_per_object(), b.n_zones());
+        assert_eq!(
+            its, mine,
+            "a zones belief of (objects, particles, zones) = {its:?} handed to a domain of \
+             {mine:?}: a belief belongs to the domain that made it"
+        );
+    }
+
     /// What a visualizer needs to draw this step.
     pub fn visual_state(&self, belief: &ZonesBelief) -> VisualState {
         let objects = (0..self.world.n_objects())
@@ -245,6 +262,7 @@ impl Domain for ZonesDomain {
     }
 
     fn human_facing(&self, belief: &ZonesBelief) -> FactoredBelief {
+        self.check_belief(belief);
         let mut flat = Vec::with_capacity(self.layout.len());
         for o in 0..belief.n_objects() {
             belief.extend_with_zone_masses(o, &mut flat);
@@ -254,10 +272,12 @@ impl Domain for ZonesDomain {
     }
 
     fn plan_actions(&mut self, belief: &ZonesBelief) -> Vec<ZonesAction> {
+        self.check_belief(belief);
         self.planner.plan(&self.scene, &mut self.filter, belief)
     }
 
     fn predict(&mut self, belief: &ZonesBelief, action: &ZonesAction) -> ZonesObservation {
+        self.check_belief(belief);
         acting::predict(&self.scene, &mut self.filter, belief, action)
     }
 
@@ -280,6 +300,7 @@ impl Domain for ZonesDomain {
         _action: &ZonesAction,
         observation: &ZonesObservation,
     ) {
+        self.check_belief(b);
         match observation {
             ZonesObservation::Moved { pose } => self.filter.apply_move(&self.scene, b, *pose),
             ZonesObservation::Detect(d) => self.filter.apply_detect(&self.scene, b, d),
