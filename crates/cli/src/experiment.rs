@@ -344,6 +344,25 @@ pub const LEARN_ONLY_FILES: [&str; 6] = [
     "by_type.png",
 ];
 
+/// The error of a run or learn that finished no trial: its first failure, or the
+/// interruption. A results folder it created is removed again; an earlier one was not
+/// touched.
+pub fn nothing_finished(
+    dir: &Path,
+    created: bool,
+    failure: Option<anyhow::Error>,
+) -> anyhow::Error {
+    if created {
+        std::fs::remove_dir(dir).ok();
+    }
+    failure.unwrap_or_else(|| {
+        anyhow::Error::new(crate::error::Interrupted(format!(
+            "interrupted before any trial finished: nothing was written to {}",
+            dir.display()
+        )))
+    })
+}
+
 /// Removes a file left by an earlier run that this run does not write.
 pub fn remove_stale(path: &Path) -> Result<()> {
     match std::fs::remove_file(path) {
@@ -457,15 +476,7 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
         if let Some(log) = log {
             log.abandon();
         }
-        if created {
-            std::fs::remove_dir(dir).ok();
-        }
-        return Err(failure.unwrap_or_else(|| {
-            anyhow::Error::new(crate::error::Interrupted(format!(
-                "interrupted before any trial finished: nothing was written to {}",
-                dir.display()
-            )))
-        }));
+        return Err(nothing_finished(dir, created, failure));
     }
     // Whatever happened, what finished goes to disk, whole. Each file is tried even when
     // one before it failed, and a file this run could not write is removed, so that the

@@ -474,17 +474,7 @@ pub fn learn_experiment(exp: &Experiment, lc: &LearnConfig, dir: &Path) -> Resul
     }
     let cancelled = CANCELLED.load(Ordering::SeqCst);
     if trials.is_empty() {
-        // Nothing finished: an earlier run's results stay as they were, and a folder this
-        // run created goes again.
-        if created {
-            std::fs::remove_dir(dir).ok();
-        }
-        return Err(failure.unwrap_or_else(|| {
-            anyhow::Error::new(crate::error::Interrupted(format!(
-                "interrupted before any trial finished: nothing was written to {}",
-                dir.display()
-            )))
-        }));
+        return Err(crate::experiment::nothing_finished(dir, created, failure));
     }
     let failure_text = failure.as_ref().map(|e| format!("{e:#}"));
     let written = write_outputs(exp, lc, dir, &trials, started, cancelled, failure_text);
