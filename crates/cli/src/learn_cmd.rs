@@ -221,6 +221,15 @@ fn run_trial_in<D: Domain>(
         );
         let learned = run_episode(&mut domain, &human, &mut agent, &config, &mut recorder)
             .with_context(|| format!("trial {trial}, episode {episode} (world seed {world})"))?;
+        if agent.diverged() {
+            // Its loss and predictions are NaN from here: the trial's results would mean
+            // nothing, and its log would break the schema.
+            anyhow::bail!(
+                "trial {trial}, episode {episode}: the network diverged (a training loss was \
+                 not a finite number); lower learn.mlp.learning_rate or learn.mlp.l2, or \
+                 raise learn.target_scale"
+            );
+        }
         let mut oracle_steps = Steps::default();
         let oracle = run_episode(
             &mut make(world)?,

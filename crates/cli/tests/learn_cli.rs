@@ -174,6 +174,24 @@ fn a_top_level_trials_without_learn_trials_is_bad_input() {
 }
 
 #[test]
+fn a_diverging_network_fails_its_trial_naming_the_keys() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = TINY
+        .replacen(
+            "mlp = { hidden = [16, 8], batch = 16 }",
+            "mlp = { hidden = [16, 8], batch = 16, learning_rate = 1000.0 }",
+            1,
+        )
+        .replacen("target_scale = 10.0", "target_scale = 0.001", 1);
+    let cfg = tmp.path().join("diverging.toml");
+    std::fs::write(&cfg, text).unwrap();
+    let (code, err) = run_bin(&cfg, &tmp.path().join("out"));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("the network diverged"), "{err}");
+    assert!(err.contains("learn.mlp.learning_rate"), "{err}");
+}
+
+#[test]
 fn bad_learn_keys_exit_with_code_2() {
     let tmp = tempfile::tempdir().unwrap();
     let cases = [

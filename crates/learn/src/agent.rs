@@ -366,6 +366,8 @@ fn derive(seed: u64, stream: u64) -> u64 {
 /// Algorithm 3's agent: learns R̂_H online from noisy scores and plans with it.
 #[derive(Debug, Clone)]
 pub struct LearningAgent {
+    /// Set once a training step's loss was not a finite number: the network diverged.
+    diverged: bool,
     mlp: Mlp,
     input: Input,
     data: Dataset,
@@ -447,6 +449,7 @@ impl LearningAgent {
             snapshot: OnceCell::new(),
             steps: 0,
             train_steps: config.train_steps,
+            diverged: false,
         })
     }
 
@@ -494,6 +497,13 @@ impl LearningAgent {
     /// Timesteps seen so far.
     pub fn steps(&self) -> u64 {
         self.steps
+    }
+
+    /// True once a training step's loss was not a finite number: the network diverged
+    /// (a learning rate or target scale too large for the scores), and its predictions mean
+    /// nothing from then on.
+    pub fn diverged(&self) -> bool {
+        self.diverged
     }
 
     fn snapshot(&self) -> &AgentScore {
@@ -565,6 +575,7 @@ impl InfoAgent for LearningAgent {
             for k in 0..self.train_steps {
                 let (x, y) = self.sampler.sample(&self.data);
                 let l = self.mlp.train_step(x, y);
+                self.diverged |= !l.is_finite();
                 if k == 0 {
                     loss = Some(l);
                 }
