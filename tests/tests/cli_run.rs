@@ -500,6 +500,32 @@ fn a_table_file_that_cannot_be_written_loses_only_itself() {
 }
 
 #[test]
+fn a_plot_that_cannot_be_drawn_loses_only_its_own_format() {
+    let tmp = tempfile::tempdir().unwrap();
+    // A grid with a row of the paper's Table 1, so that the table is also plotted.
+    let text = SMALL_GRID
+        .replace("n = 3\nm = 2", "n = 4\nm = 1")
+        .replace("trials = 6", "trials = 2");
+    let cfg = write_config(tmp.path(), "paper.toml", &text);
+    for (blocked, lost, kept) in [
+        ("table.tmp.svg", "table.svg", "table.png"),
+        ("table.tmp.png", "table.png", "table.svg"),
+    ] {
+        let out = tmp.path().join(lost);
+        assert_eq!(cli(&["run", &cfg, "--out", out.to_str().unwrap()]), 0);
+        assert!(out.join(lost).is_file() && out.join(kept).is_file());
+        std::fs::create_dir(out.join(blocked)).unwrap();
+        let args = ["run", &cfg, "--out", out.to_str().unwrap(), "--seed", "7"];
+        assert_eq!(cli(&args), 1, "{blocked}");
+        assert!(
+            !out.join(lost).exists(),
+            "{blocked}: an earlier {lost} was left"
+        );
+        assert!(out.join(kept).is_file(), "{blocked}: {kept} was not drawn");
+    }
+}
+
+#[test]
 fn a_run_that_fails_before_any_trial_finishes_creates_no_folder() {
     let tmp = tempfile::tempdir().unwrap();
     let failing = SMALL_GRID.replace(
@@ -510,6 +536,13 @@ fn a_run_that_fails_before_any_trial_finishes_creates_no_folder() {
     let out = tmp.path().join("new");
     assert_ne!(cli(&["run", &bad, "--out", out.to_str().unwrap()]), 0);
     assert!(!out.exists(), "an empty results folder was left");
+    // Nor the parents it needed.
+    let nested = tmp.path().join("a").join("b").join("c");
+    assert_ne!(cli(&["run", &bad, "--out", nested.to_str().unwrap()]), 0);
+    assert!(
+        !tmp.path().join("a").exists(),
+        "empty parent folders were left"
+    );
 }
 
 #[test]

@@ -84,7 +84,7 @@ pub fn draw_curves(
     title: &str,
     svg: &Path,
     png: &Path,
-) -> Result<()> {
+) -> crate::Drawn {
     crate::topview::register_fonts();
     let svg_drawn = crate::draw_atomically(svg, |tmp| {
         let root = SVGBackend::new(tmp, PLOT_SIZE_PX).into_drawing_area();
@@ -96,7 +96,7 @@ pub fn draw_curves(
         curves_on(&root, bands, changes, title)?;
         root.present().map_err(err)
     });
-    svg_drawn.and(png_drawn)
+    (svg_drawn, png_drawn)
 }
 
 fn curves_on<DB: DrawingBackend>(
@@ -194,7 +194,7 @@ fn curves_on<DB: DrawingBackend>(
 }
 
 /// Draws the by-type (or by-zone) bars to an SVG and a PNG file.
-pub fn draw_by_type(bars: &[Bar], title: &str, svg: &Path, png: &Path) -> Result<()> {
+pub fn draw_by_type(bars: &[Bar], title: &str, svg: &Path, png: &Path) -> crate::Drawn {
     crate::topview::register_fonts();
     let svg_drawn = crate::draw_atomically(svg, |tmp| {
         let root = SVGBackend::new(tmp, PLOT_SIZE_PX).into_drawing_area();
@@ -206,7 +206,7 @@ pub fn draw_by_type(bars: &[Bar], title: &str, svg: &Path, png: &Path) -> Result
         bars_on(&root, bars, title)?;
         root.present().map_err(err)
     });
-    svg_drawn.and(png_drawn)
+    (svg_drawn, png_drawn)
 }
 
 fn bars_on<DB: DrawingBackend>(

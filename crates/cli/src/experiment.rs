@@ -241,8 +241,13 @@ pub fn episode_line(exp: &Experiment, t: &TrialResult) -> String {
 }
 
 /// Makes sure `dir` exists and can be written, before any work starts.
-pub fn prepare_out_dir(dir: &Path) -> Result<bool> {
-    let created = !dir.exists();
+pub fn prepare_out_dir(dir: &Path) -> Result<CreatedDirs> {
+    // The folders this call creates, the results folder first, then its new parents.
+    let created: Vec<PathBuf> = dir
+        .ancestors()
+        .take_while(|a| !a.as_os_str().is_empty() && !a.exists())
+        .map(Path::to_path_buf)
+        .collect();
     std::fs::create_dir_all(dir).map_err(|e| {
         bad_input(format!(
             "output folder {} cannot be created: {e}",
@@ -257,7 +262,23 @@ pub fn prepare_out_dir(dir: &Path) -> Result<bool> {
         ))
     })?;
     std::fs::remove_file(&probe).ok();
-    Ok(created)
+    Ok(CreatedDirs(created))
+}
+
+/// The folders [`prepare_out_dir`] created (the results folder and any parents it needed),
+/// so that a run that writes nothing can remove them again.
+#[derive(Debug, Default)]
+pub struct CreatedDirs(Vec<PathBuf>);
+
+impl CreatedDirs {
+    /// Removes the created folders that are still empty, innermost first.
+    pub fn remove_empty(&self) {
+        for d in &self.0 {
+            if std::fs::remove_dir(d).is_err() {
+                break;
+            }
+        }
+    }
 }
 
 /// Builds each row's domain for its first trial before anything is written, so that a
@@ -345,16 +366,14 @@ pub const LEARN_ONLY_FILES: [&str; 6] = [
 ];
 
 /// The error of a run or learn that finished no trial: its first failure, or the
-/// interruption. A results folder it created is removed again; an earlier one was not
-/// touched.
+/// interruption. The folders it created (the results folder, and parents it needed) are
+/// removed again; an earlier results folder was not touched.
 pub fn nothing_finished(
     dir: &Path,
-    created: bool,
+    created: &CreatedDirs,
     failure: Option<anyhow::Error>,
 ) -> anyhow::Error {
-    if created {
-        std::fs::remove_dir(dir).ok();
-    }
+    created.remove_empty();
     failure.unwrap_or_else(|| {
         anyhow::Error::new(crate::error::Interrupted(format!(
             "interrupted before any trial finished: nothing was written to {}",
@@ -476,7 +495,7 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
         if let Some(log) = log {
             log.abandon();
         }
-        return Err(nothing_finished(dir, created, failure));
+        return Err(nothing_finished(dir, &created, failure));
     }
     // Whatever happened, what finished goes to disk, whole. Each file is tried even when
     // one before it failed, and a file this run could not write is removed, so that the

@@ -483,7 +483,7 @@ pub fn learn_experiment(exp: &Experiment, lc: &LearnConfig, dir: &Path) -> Resul
     }
     let cancelled = CANCELLED.load(Ordering::SeqCst);
     if trials.is_empty() {
-        return Err(crate::experiment::nothing_finished(dir, created, failure));
+        return Err(crate::experiment::nothing_finished(dir, &created, failure));
     }
     let failure_text = failure.as_ref().map(|e| format!("{e:#}"));
     let written = write_outputs(exp, lc, dir, &trials, started, cancelled, failure_text);
@@ -674,23 +674,22 @@ fn write_outputs(
         trials.len()
     );
     let (curves_svg, curves_png) = (dir.join("curves.svg"), dir.join("curves.png"));
-    keep(
-        &[&curves_svg, &curves_png],
-        curves::draw_curves(&bands, &change_eps, &title, &curves_svg, &curves_png),
-    );
+    let (svg_drawn, png_drawn) =
+        curves::draw_curves(&bands, &change_eps, &title, &curves_svg, &curves_png);
+    keep(&[&curves_svg], svg_drawn);
+    keep(&[&curves_png], png_drawn);
     let (by_type_svg, by_type_png) = (dir.join("by_type.svg"), dir.join("by_type.png"));
-    keep(
-        &[&by_type_svg, &by_type_png],
-        curves::draw_by_type(
-            &bars,
-            &format!(
-                "{}: mean score of given information by {group_word}",
-                exp.name
-            ),
-            &by_type_svg,
-            &by_type_png,
+    let (svg_drawn, png_drawn) = curves::draw_by_type(
+        &bars,
+        &format!(
+            "{}: mean score of given information by {group_word}",
+            exp.name
         ),
+        &by_type_svg,
+        &by_type_png,
     );
+    keep(&[&by_type_svg], svg_drawn);
+    keep(&[&by_type_png], png_drawn);
 
     // log.mcap (written to log.mcap.tmp, renamed on `finish`).
     let log_mcap = dir.join("log.mcap");

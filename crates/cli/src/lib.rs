@@ -286,6 +286,9 @@ pub fn write_atomically(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
     written
 }
 
+/// What drawing a plot as SVG and as PNG gave, each on its own.
+pub type Drawn = (Result<()>, Result<()>);
+
 /// The temporary sibling a plot is drawn into: `<stem>.tmp.<ext>`, so that plotters picks
 /// the format from the extension and no file at `path` is ever half written.
 pub fn temporary_plot_path(path: &std::path::Path) -> PathBuf {

@@ -70,9 +70,12 @@ pub struct Rendered {
 /// run. Returns each file's outcome.
 pub fn write(dir: &Path, table: &Rendered) -> Vec<(std::path::PathBuf, Result<()>)> {
     let (svg, png) = (dir.join("table.svg"), dir.join("table.png"));
-    let plot = if table.plot_rows.is_empty() {
+    let (svg_outcome, png_outcome) = if table.plot_rows.is_empty() {
         // No row has a paper counterpart: an earlier run's plot would pose as this one's.
-        crate::experiment::remove_stale(&svg).and_then(|()| crate::experiment::remove_stale(&png))
+        (
+            crate::experiment::remove_stale(&svg),
+            crate::experiment::remove_stale(&png),
+        )
     } else {
         crate::table_plot::draw_table(&table.plot_rows, &table.title, &svg, &png)
     };
@@ -80,15 +83,12 @@ pub fn write(dir: &Path, table: &Rendered) -> Vec<(std::path::PathBuf, Result<()
     let md_outcome = crate::write_atomically(&md, table.md.as_bytes());
     let csv = dir.join("table.csv");
     let csv_outcome = crate::write_atomically(&csv, table.csv.as_bytes());
-    let mut outcomes = Vec::new();
-    if plot.is_err() {
-        crate::experiment::remove_stale(&png).ok();
-        outcomes.push((svg, plot));
-    } else {
-        outcomes.push((svg, Ok(())));
-    }
-    outcomes.push((md, md_outcome));
-    outcomes.push((csv, csv_outcome));
+    let outcomes = vec![
+        (svg, svg_outcome),
+        (png, png_outcome),
+        (md, md_outcome),
+        (csv, csv_outcome),
+    ];
     for (path, outcome) in &outcomes {
         if outcome.is_err() {
             crate::experiment::remove_stale(path).ok();

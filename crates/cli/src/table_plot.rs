@@ -29,19 +29,20 @@ fn bar_label(labels: &[String], x: f64) -> String {
     }
 }
 
-/// Draws both panels into `svg` and `png`.
-pub fn draw_table(rows: &[PlotRow], title: &str, svg: &Path, png: &Path) -> Result<()> {
+/// Draws both panels into `svg` and `png`, each tried whatever happened to the other.
+pub fn draw_table(rows: &[PlotRow], title: &str, svg: &Path, png: &Path) -> crate::Drawn {
     crate::topview::register_fonts();
-    crate::draw_atomically(svg, |tmp| {
+    let svg_drawn = crate::draw_atomically(svg, |tmp| {
         let root = SVGBackend::new(tmp, (1100, 520)).into_drawing_area();
         draw_on(&root, rows, title)?;
         root.present().context("drawing the SVG")
-    })?;
-    crate::draw_atomically(png, |tmp| {
+    });
+    let png_drawn = crate::draw_atomically(png, |tmp| {
         let root = BitMapBackend::new(tmp, (1100, 520)).into_drawing_area();
         draw_on(&root, rows, title)?;
         root.present().context("drawing the PNG")
-    })
+    });
+    (svg_drawn, png_drawn)
 }
 
 fn draw_on<DB: DrawingBackend>(

@@ -245,7 +245,7 @@ fn check_f(field: &'static str, x: f64, lo: Bound, hi: Bound) -> Result<(), Zone
     };
     Err(ZonesError::Config {
         field,
-        found: x.to_string(),
+        found: infogive_core::score::compact(x),
         allowed: format!("{lb}{l}, {h}{hb}"),
     })
 }
@@ -256,7 +256,7 @@ fn check_u(field: &'static str, x: usize, lo: usize, hi: usize) -> Result<(), Zo
     } else {
         Err(ZonesError::Config {
             field,
-            found: x.to_string(),
+            found: infogive_core::score::compact(x),
             allowed: format!("{lo}..={hi}"),
         })
     }
