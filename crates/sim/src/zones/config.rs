@@ -256,7 +256,7 @@ fn check_u(field: &'static str, x: usize, lo: usize, hi: usize) -> Result<(), Zo
     } else {
         Err(ZonesError::Config {
             field,
-            found: infogive_core::score::compact(x),
+            found: x.to_string(),
             allowed: format!("{lo}..={hi}"),
         })
     }
