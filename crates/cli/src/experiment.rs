@@ -535,8 +535,8 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
         written.keep(&path, remove_stale(&path));
     }
     if let Some(e) = failure {
-        // The finished trials' table (or, if the summary could not be written, no table),
-        // so that every file in `dir` is of this run; the trial's failure is the error.
+        // The finished trials' table, so that every file in `dir` is of this run; the
+        // trial's failure is the error.
         written.table(dir, &summary);
         eprintln!(
             "the {} finished trials of {} are in {}",

@@ -217,11 +217,13 @@ pub fn run(cli: Cli) -> Result<()> {
                 .file_stem()
                 .and_then(|s| s.to_str())
                 .unwrap_or("experiment");
-            let exp = config::Experiment::from_toml(&text, stem)?;
+            let in_file = || format!("in {}", config.display());
+            let exp = config::Experiment::from_toml(&text, stem).with_context(in_file)?;
             if !matches!(exp.rows[0].domain, config::DomainSpec::Zones(_)) {
-                return Err(error::bad_input("topview needs domain.kind = \"zones\""));
+                return Err(error::bad_input("topview needs domain.kind = \"zones\""))
+                    .with_context(in_file);
             }
-            experiment::check_domains(&exp)?;
+            experiment::check_domains(&exp).with_context(in_file)?;
             let dir = config::out_dir(out, &exp.name)?;
             experiment::prepare_out_dir(&dir)?;
             let (svg, png) = scene_log::draw_initial_scene(&exp, steps, &dir)?;
