@@ -304,16 +304,16 @@ pub fn check_domains(exp: &Experiment) -> Result<()> {
     Ok(())
 }
 
-/// What a run wrote: the first error, and every file it could not write removed.
+/// What a run or learn wrote: the first error, and every file it could not write removed.
 #[derive(Default)]
-struct Outputs {
-    first_error: Option<anyhow::Error>,
+pub(crate) struct Outputs {
+    pub(crate) first_error: Option<anyhow::Error>,
 }
 
 impl Outputs {
     /// Records the outcome of writing `path`; a failure removes what an earlier run left
     /// there.
-    fn keep(&mut self, path: &Path, outcome: Result<()>) {
+    pub(crate) fn keep(&mut self, path: &Path, outcome: Result<()>) {
         if let Err(e) = outcome {
             remove_stale(path).ok();
             self.first_error.get_or_insert(e);
@@ -329,8 +329,11 @@ impl Outputs {
             .and_then(|value| crate::table::render(&value, &dir.join("summary.json")));
         match rendered {
             Ok(table) => {
-                for (path, outcome) in crate::table::write(dir, &table) {
-                    self.keep(&path, outcome);
+                // `write` has removed each file it could not write.
+                for (_, outcome) in crate::table::write(dir, &table) {
+                    if let Err(e) = outcome {
+                        self.first_error.get_or_insert(e);
+                    }
                 }
                 table.md
             }

@@ -517,16 +517,7 @@ fn write_outputs(
     cancelled: bool,
     failure: Option<String>,
 ) -> Result<LearnSummary> {
-    let mut first_error: Option<anyhow::Error> = None;
-    // A file that could not be written is removed, not left over from an earlier run.
-    let mut keep = |paths: &[&Path], r: Result<()>| {
-        if let Err(e) = r {
-            for path in paths {
-                crate::experiment::remove_stale(path).ok();
-            }
-            first_error.get_or_insert(e);
-        }
-    };
+    let mut written = crate::experiment::Outputs::default();
     let points: Vec<CurvePoint> = trials.iter().flat_map(|t| t.points.clone()).collect();
 
     // curves.csv
@@ -547,8 +538,8 @@ fn write_outputs(
         ));
     }
     let curves_csv = dir.join("curves.csv");
-    keep(
-        &[&curves_csv],
+    written.keep(
+        &curves_csv,
         crate::write_atomically(&curves_csv, csv.as_bytes()),
     );
 
@@ -598,8 +589,8 @@ fn write_outputs(
         });
     }
     let by_type_csv = dir.join("by_type.csv");
-    keep(
-        &[&by_type_csv],
+    written.keep(
+        &by_type_csv,
         crate::write_atomically(&by_type_csv, by_type.as_bytes()),
     );
 
@@ -654,8 +645,8 @@ fn write_outputs(
         runtime_s: started.elapsed().as_secs_f64(),
     };
     let summary_json = dir.join("summary.json");
-    keep(
-        &[&summary_json],
+    written.keep(
+        &summary_json,
         crate::write_atomically(
             &summary_json,
             (serde_json::to_string_pretty(&summary)? + "\n").as_bytes(),
@@ -676,8 +667,8 @@ fn write_outputs(
     let (curves_svg, curves_png) = (dir.join("curves.svg"), dir.join("curves.png"));
     let (svg_drawn, png_drawn) =
         curves::draw_curves(&bands, &change_eps, &title, &curves_svg, &curves_png);
-    keep(&[&curves_svg], svg_drawn);
-    keep(&[&curves_png], png_drawn);
+    written.keep(&curves_svg, svg_drawn);
+    written.keep(&curves_png, png_drawn);
     let (by_type_svg, by_type_png) = (dir.join("by_type.svg"), dir.join("by_type.png"));
     let (svg_drawn, png_drawn) = curves::draw_by_type(
         &bars,
@@ -688,24 +679,24 @@ fn write_outputs(
         &by_type_svg,
         &by_type_png,
     );
-    keep(&[&by_type_svg], svg_drawn);
-    keep(&[&by_type_png], png_drawn);
+    written.keep(&by_type_svg, svg_drawn);
+    written.keep(&by_type_png, png_drawn);
 
     // log.mcap (written to log.mcap.tmp, renamed on `finish`).
     let log_mcap = dir.join("log.mcap");
     if exp.log.mcap {
         let metadata = exp.log_metadata("learn", lc.trials);
-        keep(&[&log_mcap], write_log(trials, &log_mcap, &metadata));
+        written.keep(&log_mcap, write_log(trials, &log_mcap, &metadata));
     } else {
         // An earlier run's log would pose as this run's.
-        keep(&[], crate::experiment::remove_stale(&log_mcap));
+        written.keep(&log_mcap, crate::experiment::remove_stale(&log_mcap));
     }
     // `run`'s own files, if `dir` held a run, would pose as this learn's.
     for f in crate::experiment::RUN_ONLY_FILES {
         let path = dir.join(f);
-        keep(&[], crate::experiment::remove_stale(&path));
+        written.keep(&path, crate::experiment::remove_stale(&path));
     }
-    match first_error {
+    match written.first_error {
         Some(e) => Err(e),
         None => Ok(summary),
     }
