@@ -31,9 +31,9 @@ pub struct RawConfig {
     /// Base seed (default 0). Trial i of row r uses a seed derived from (seed, r, i).
     #[serde(default)]
     pub seed: u64,
-    /// Trials per row (default 10).
-    #[serde(default = "default_trials")]
-    pub trials: usize,
+    /// Trials per row (default [`DEFAULT_TRIALS`]); `None` when the file does not say.
+    #[serde(default)]
+    pub trials: Option<usize>,
     /// Episodes stop after this many timesteps (default 5000).
     #[serde(default = "default_step_cap")]
     pub step_cap: usize,
@@ -61,9 +61,9 @@ pub struct RawConfig {
     pub learn: Option<toml::Table>,
 }
 
-fn default_trials() -> usize {
-    10
-}
+/// Trials per row of a config without `trials`.
+pub const DEFAULT_TRIALS: usize = 10;
+
 fn default_step_cap() -> usize {
     5000
 }
@@ -308,12 +308,9 @@ impl Experiment {
 
     /// Checks a raw config once into a valid experiment.
     pub fn from_raw(raw: RawConfig, default_name: &str) -> Result<Self> {
-        if raw.trials == 0 || raw.trials > MAX_TRIALS {
-            return Err(out_of_range(
-                "trials",
-                raw.trials,
-                &format!("1..={MAX_TRIALS}"),
-            ));
+        let trials = raw.trials.unwrap_or(DEFAULT_TRIALS);
+        if trials == 0 || trials > MAX_TRIALS {
+            return Err(out_of_range("trials", trials, &format!("1..={MAX_TRIALS}")));
         }
         if let Some(name) = &raw.name {
             check_name(name)?;
@@ -513,7 +510,7 @@ impl Experiment {
         Ok(Self {
             name: raw.name.clone().unwrap_or_else(|| default_name.to_string()),
             seed: raw.seed,
-            trials: raw.trials,
+            trials,
             step_cap: raw.step_cap,
             mode,
             info_horizon: raw.planner.horizon,

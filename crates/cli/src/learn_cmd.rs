@@ -390,15 +390,13 @@ pub fn run_learn(config: &Path, out: Option<PathBuf>, threads: Option<usize>) ->
         )));
     }
     let learn = raw.learn.take();
-    let top_level: toml::Table =
-        toml::from_str(&text).map_err(|e| bad_input(format!("{}: {e}", config.display())))?;
-    if top_level.contains_key("trials") && learn.as_ref().is_none_or(|t| !t.contains_key("trials"))
+    if let Some(trials) = raw.trials
+        && learn.as_ref().is_none_or(|t| !t.contains_key("trials"))
     {
         return Err(bad_input(format!(
-            "{}: trials = {} is `run`'s trial count; learn takes its own from learn.trials \
-             (default {}): set learn.trials",
+            "{}: trials = {trials} is `run`'s trial count; learn takes its own from \
+             learn.trials (default {}): set learn.trials",
             config.display(),
-            raw.trials,
             crate::learn_config::DEFAULT_TRIALS
         )));
     }

@@ -166,7 +166,7 @@ pub fn run(cli: Cli) -> Result<()> {
                         config::MAX_TRIALS
                     )));
                 }
-                raw.trials = t;
+                raw.trials = Some(t);
             }
             if let Some(s) = seed {
                 raw.seed = s;
