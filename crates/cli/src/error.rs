@@ -4,16 +4,9 @@ use std::fmt;
 
 /// Marks an error as the user's input being wrong: a config, a flag, a problem file.
 /// The CLI exits with code 2 for these, 1 for everything else.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
 pub struct BadInput(pub String);
-
-impl fmt::Display for BadInput {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for BadInput {}
 
 /// Wraps any error as bad input, keeping its message.
 pub fn bad_input(e: impl fmt::Display) -> anyhow::Error {
@@ -23,16 +16,9 @@ pub fn bad_input(e: impl fmt::Display) -> anyhow::Error {
 /// Marks a run stopped by Ctrl-C, SIGTERM or SIGHUP (whatever it wrote of the finished
 /// trials): exit code 130, as a shell reports an interrupted command, so that a script
 /// does not carry on as if the run were whole.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
 pub struct Interrupted(pub String);
-
-impl fmt::Display for Interrupted {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for Interrupted {}
 
 /// The exit code of an interrupted run.
 pub const INTERRUPTED_EXIT_CODE: i32 = 130;
