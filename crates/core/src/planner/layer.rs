@@ -24,15 +24,6 @@ pub(crate) struct Layer {
 }
 
 impl Layer {
-    pub fn clear(&mut self) {
-        self.beliefs.clear();
-        self.g.clear();
-        self.entropy.clear();
-        self.factor_entropy.clear();
-        self.given.clear();
-        self.forwarded_hash.clear();
-    }
-
     /// Forgets the nodes but keeps the rows: the next layer's expansion overwrites them, and
     /// zeroing tens of megabytes of rows per layer would be serial work.
     pub fn clear_nodes(&mut self) {

@@ -518,21 +518,27 @@ impl InfoPlanner {
 
     /// Makes the root (B_H⁰, 0) the only node of the current layer.
     fn plant_root(&mut self, problem: &PlanProblem<'_>, layout: &Layout) {
+        // The rows keep their length from the last plan: emptying them would have the
+        // first large layers zero-fill them again, serial work (6% of an exact plan).
         let root = &mut self.current;
-        root.clear();
-        root.beliefs.extend_from_slice(problem.start.as_flat());
+        root.clear_nodes();
+        let width = layout.len();
+        let entropy_rows = problem
+            .score
+            .entropy_form()
+            .map_or(0, |_| layout.num_factors());
+        root.size_for(1, width, entropy_rows);
+        root.beliefs[..width].copy_from_slice(problem.start.as_flat());
         root.g.push(0.0);
-        if let Some(es) = problem.score.entropy_form() {
-            push_factor_entropies(
-                es,
-                layout,
-                problem.start.as_flat(),
-                &mut root.factor_entropy,
-            );
-            root.entropy.push(root.factor_entropy.iter().sum());
-        } else {
-            root.entropy.push(0.0);
-        }
+        root.entropy[0] = match problem.score.entropy_form() {
+            Some(es) => {
+                let mut entropies = Vec::with_capacity(entropy_rows);
+                push_factor_entropies(es, layout, problem.start.as_flat(), &mut entropies);
+                root.factor_entropy[..entropy_rows].copy_from_slice(&entropies);
+                entropies.iter().sum()
+            }
+            None => 0.0,
+        };
         root.given
             .push(problem.score.uses_history() && problem.previous_given);
     }
