@@ -13,6 +13,7 @@ use super::layer::{KeptFactors, NodeBuilder};
 use super::order::key_parts;
 use super::ranking::key_of_rank;
 use std::cmp::Reverse;
+use std::collections::binary_heap::PeekMut;
 use std::collections::{BinaryHeap, HashMap};
 use std::hash::{BuildHasherDefault, Hasher};
 
@@ -249,7 +250,9 @@ impl Numbering<'_> {
             }
         }
         let mut slot = 0;
-        while let Some(Reverse((_, s))) = heap.pop() {
+        // The top is replaced in place while its run lasts: one sift, not a pop and a push.
+        while let Some(mut top) = heap.peek_mut() {
+            let Reverse((_, s)) = *top;
             let s = s as usize;
             let (at, end) = &mut runs[s];
             let survivor = &shards[s].survivors[*at];
@@ -259,7 +262,9 @@ impl Numbering<'_> {
             slot += 1;
             *at += 1;
             if *at < *end {
-                heap.push(Reverse((shards[s].survivors[*at].key, s as u32)));
+                *top = Reverse((shards[s].survivors[*at].key, s as u32));
+            } else {
+                PeekMut::pop(top);
             }
         }
         debug_assert_eq!(slot, g.len());
