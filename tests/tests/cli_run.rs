@@ -436,7 +436,14 @@ fn a_log_that_cannot_be_written_loses_the_log_not_the_trials() {
         1 + 12,
         "every finished trial is in episodes.csv"
     );
-    assert!(out.join("summary.json").is_file());
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(
+        summary["unwritten"],
+        serde_json::json!(["log.mcap"]),
+        "the summary names the lost file"
+    );
+    assert!(summary["failure"].is_null(), "no trial failed");
     assert!(
         !out.join("log.mcap.tmp").exists(),
         "a temporary log was left"
@@ -472,6 +479,7 @@ fn a_table_file_that_cannot_be_written_loses_only_itself() {
     for (blocked, lost) in [
         ("table.md.tmp", "table.md"),
         ("table.csv.tmp", "table.csv"),
+        ("episodes.csv.tmp", "episodes.csv"),
         ("summary.json.tmp", "summary.json"),
     ] {
         let out = tmp.path().join(lost);
@@ -488,6 +496,16 @@ fn a_table_file_that_cannot_be_written_loses_only_itself() {
             if f != lost {
                 assert!(out.join(f).is_file(), "{blocked}: {f} was not written");
             }
+        }
+        if lost != "summary.json" {
+            let summary: Value =
+                serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                    .unwrap();
+            assert_eq!(
+                summary["unwritten"],
+                serde_json::json!([lost]),
+                "{blocked}: the summary does not name the lost file"
+            );
         }
         if lost != "table.md" {
             assert_ne!(

@@ -170,6 +170,9 @@ pub struct RunSummary {
     /// The first failing trial's error, when one failed (the rows hold the finished
     /// trials; the command still exits with that error).
     pub failure: Option<String>,
+    /// The files of the results folder this run could not write (each removed rather than
+    /// left from an earlier run; the command exits with code 1); empty when all were.
+    pub unwritten: Vec<String>,
     /// Per row.
     pub rows: Vec<RowSummary>,
 }
@@ -213,6 +216,7 @@ pub fn summarize(exp: &Experiment, results: &[TrialResult], cancelled: bool) -> 
         mode: exp.mode.name().into(),
         cancelled,
         failure: None,
+        unwritten: Vec::new(),
         rows,
     }
 }
@@ -308,6 +312,8 @@ pub fn check_domains(exp: &Experiment) -> Result<()> {
 #[derive(Default)]
 pub(crate) struct Outputs {
     pub(crate) first_error: Option<anyhow::Error>,
+    /// The names of the files that could not be written, in the order tried.
+    pub(crate) unwritten: Vec<String>,
 }
 
 impl Outputs {
@@ -316,8 +322,16 @@ impl Outputs {
     pub(crate) fn keep(&mut self, path: &Path, outcome: Result<()>) {
         if let Err(e) = outcome {
             remove_stale(path).ok();
-            self.first_error.get_or_insert(e);
+            self.lost(path, e);
         }
+    }
+
+    fn lost(&mut self, path: &Path, e: anyhow::Error) {
+        self.unwritten.push(path.file_name().map_or_else(
+            || path.display().to_string(),
+            |n| n.to_string_lossy().into(),
+        ));
+        self.first_error.get_or_insert(e);
     }
 
     /// The table of the finished trials (its Markdown), rendered from `summary` itself,
@@ -330,9 +344,9 @@ impl Outputs {
         match rendered {
             Ok(table) => {
                 // `write` has removed each file it could not write.
-                for (_, outcome) in crate::table::write(dir, &table) {
+                for (path, outcome) in crate::table::write(dir, &table) {
                     if let Err(e) = outcome {
-                        self.first_error.get_or_insert(e);
+                        self.lost(&path, e);
                     }
                 }
                 table.md
@@ -340,6 +354,7 @@ impl Outputs {
             Err(e) => {
                 for f in ["table.md", "table.csv", "table.svg", "table.png"] {
                     remove_stale(&dir.join(f)).ok();
+                    self.unwritten.push(f.into());
                 }
                 self.first_error.get_or_insert(e);
                 String::new()
@@ -449,6 +464,8 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
     let chunk = (rayon::current_num_threads() * 4).max(4);
     let mut results: Vec<TrialResult> = Vec::with_capacity(jobs.len());
     let mut failure = None;
+    // Trials that ran, finished or failed.
+    let mut ran = 0;
     for group in jobs.chunks(chunk) {
         if CANCELLED.load(Ordering::SeqCst) {
             break;
@@ -464,6 +481,7 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
                 Some(out)
             })
             .collect();
+        ran += outcomes.iter().filter(|o| o.is_some()).count();
         for outcome in outcomes.into_iter().flatten() {
             match outcome {
                 Ok(mut res) => {
@@ -491,7 +509,8 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
         }
     }
     bar.finish_and_clear();
-    let cancelled = CANCELLED.load(Ordering::SeqCst);
+    // A signal that came after the last trial had started stopped nothing.
+    let cancelled = CANCELLED.load(Ordering::SeqCst) && ran < jobs.len();
     if results.is_empty() && (failure.is_some() || cancelled) {
         // Nothing finished: an earlier run's results in `dir` stay as they were, and a
         // folder this run created goes again.
@@ -511,17 +530,6 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
         // No log asked for: one of an earlier run would pose as this run's.
         (None, None) => written.keep(&log_path, remove_stale(&log_path)),
     }
-    let summary = RunSummary {
-        failure: failure.as_ref().map(|e| format!("{e:#}")),
-        ..summarize(exp, &results, cancelled)
-    };
-    let summary_path = dir.join("summary.json");
-    written.keep(
-        &summary_path,
-        serde_json::to_string_pretty(&summary)
-            .map_err(anyhow::Error::from)
-            .and_then(|json| crate::write_atomically(&summary_path, (json + "\n").as_bytes())),
-    );
     let mut csv = String::from(EPISODES_HEADER);
     csv.push('\n');
     for t in &results {
@@ -537,10 +545,23 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
         let path = dir.join(f);
         written.keep(&path, remove_stale(&path));
     }
+    let mut summary = RunSummary {
+        failure: failure.as_ref().map(|e| format!("{e:#}")),
+        ..summarize(exp, &results, cancelled)
+    };
+    // The finished trials' table, also when a trial failed, so that every file in `dir` is
+    // of this run.
+    let table = written.table(dir, &summary);
+    // Last, so that it names every file that could not be written.
+    summary.unwritten = written.unwritten.clone();
+    let summary_path = dir.join("summary.json");
+    written.keep(
+        &summary_path,
+        serde_json::to_string_pretty(&summary)
+            .map_err(anyhow::Error::from)
+            .and_then(|json| crate::write_atomically(&summary_path, (json + "\n").as_bytes())),
+    );
     if let Some(e) = failure {
-        // The finished trials' table, so that every file in `dir` is of this run; the
-        // trial's failure is the error.
-        written.table(dir, &summary);
         eprintln!(
             "the {} finished trials of {} are in {}",
             results.len(),
@@ -552,7 +573,6 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
         }
         return Err(e);
     }
-    let table = written.table(dir, &summary);
     if let Some(e) = written.first_error {
         return Err(e);
     }

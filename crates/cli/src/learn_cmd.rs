@@ -312,6 +312,9 @@ pub struct LearnSummary {
     /// The first failing trial's error, when one failed (the figures cover the finished
     /// trials; the command still exits with that error).
     pub failure: Option<String>,
+    /// The files of the results folder this learn could not write (each removed rather
+    /// than left from an earlier run; the command exits with code 1); empty when all were.
+    pub unwritten: Vec<String>,
     /// Episodes per trial.
     pub episodes: usize,
     /// Episodes of the ε decay.
@@ -469,6 +472,7 @@ pub fn learn_experiment(exp: &Experiment, lc: &LearnConfig, dir: &Path) -> Resul
             Some(out)
         })
         .collect();
+    let ran = outcomes.iter().filter(|o| o.is_some()).count();
     let mut trials = Vec::with_capacity(outcomes.len());
     let mut failure = None;
     for outcome in outcomes.into_iter().flatten() {
@@ -479,7 +483,8 @@ pub fn learn_experiment(exp: &Experiment, lc: &LearnConfig, dir: &Path) -> Resul
             }
         }
     }
-    let cancelled = CANCELLED.load(Ordering::SeqCst);
+    // A signal that came after the last trial had started stopped nothing.
+    let cancelled = CANCELLED.load(Ordering::SeqCst) && ran < lc.trials;
     if trials.is_empty() {
         return Err(crate::experiment::nothing_finished(dir, &created, failure));
     }
@@ -611,7 +616,7 @@ fn write_outputs(
         })
         .collect();
     let (n, m) = row.domain.n_m();
-    let summary = LearnSummary {
+    let mut summary = LearnSummary {
         experiment: exp.name.clone(),
         domain: row.domain.kind().into(),
         n,
@@ -621,6 +626,7 @@ fn write_outputs(
         trials_asked: lc.trials,
         cancelled,
         failure,
+        unwritten: Vec::new(),
         episodes: lc.episodes,
         decay_episodes: lc.decay_episodes,
         history: lc.agent.history,
@@ -642,15 +648,6 @@ fn write_outputs(
         changes,
         runtime_s: started.elapsed().as_secs_f64(),
     };
-    let summary_json = dir.join("summary.json");
-    written.keep(
-        &summary_json,
-        crate::write_atomically(
-            &summary_json,
-            (serde_json::to_string_pretty(&summary)? + "\n").as_bytes(),
-        ),
-    );
-
     // Plots.
     let bands = Band::of(&points, lc.episodes);
     let change_eps: Vec<usize> = lc.changes.iter().map(|c| c.episode).collect();
@@ -694,6 +691,15 @@ fn write_outputs(
         let path = dir.join(f);
         written.keep(&path, crate::experiment::remove_stale(&path));
     }
+    // Last, so that it names every file that could not be written.
+    summary.unwritten = written.unwritten.clone();
+    let summary_json = dir.join("summary.json");
+    written.keep(
+        &summary_json,
+        serde_json::to_string_pretty(&summary)
+            .map_err(anyhow::Error::from)
+            .and_then(|json| crate::write_atomically(&summary_json, (json + "\n").as_bytes())),
+    );
     match written.first_error {
         Some(e) => Err(e),
         None => Ok(summary),

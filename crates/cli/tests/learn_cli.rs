@@ -1,8 +1,8 @@
 //! `infogive learn` end to end on a tiny config: outputs, the MCAP's training messages,
 //! determinism across thread counts, bad `[learn]` keys exiting with code 2 (networks too
 //! big for memory among them, preference changes named by their place in the file), and
-//! a failing trial keeping the finished trials' results, and `run` and `learn` into one
-//! folder leaving only the last command's files.
+//! a failing trial keeping the finished trials' results, a file that cannot be written
+//! lost alone, and `run` and `learn` into one folder leaving only the last command's files.
 
 use infogive_cli::experiment::{LEARN_ONLY_FILES, RUN_ONLY_FILES};
 use std::path::Path;
@@ -153,6 +153,25 @@ fn run_and_learn_into_one_folder_never_mix_their_files() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert!(summary["rows"].is_array(), "summary.json is run's");
+}
+
+#[test]
+fn a_file_that_cannot_be_written_is_lost_alone_and_named_in_the_summary() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("tiny.toml");
+    std::fs::write(&cfg, TINY).unwrap();
+    let out = tmp.path().join("out");
+    // A folder where curves.csv's temporary should go: that file alone cannot be written.
+    std::fs::create_dir_all(out.join("curves.csv.tmp")).unwrap();
+    assert_eq!(run(&cfg, &out, "1"), 1);
+    assert!(!out.join("curves.csv").exists());
+    for f in outputs().filter(|&f| f != "curves.csv") {
+        assert!(out.join(f).is_file(), "{f} was not written");
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["unwritten"], serde_json::json!(["curves.csv"]));
+    assert!(summary["failure"].is_null() && summary["cancelled"] == false);
 }
 
 #[test]
