@@ -429,6 +429,17 @@ fn networks_too_big_for_memory_are_bad_input() {
             "n = 16",
             "on this domain's input of 1280 features has 5251073 parameters, allowed: at most 4194304",
         ),
+        // Floats are quoted compactly, not as hundreds of digits.
+        (
+            "hidden = [16, 8], batch = 16, learning_rate = 1e300",
+            "",
+            "learn.mlp.learning_rate = 1e300 is out of range, allowed: (0, 1000]",
+        ),
+        (
+            "hidden = [16, 8], batch = 16, l2 = -1e-300",
+            "",
+            "learn.mlp.l2 = -1e-300 is out of range, allowed: [0, 1000]",
+        ),
     ];
     for (i, (mlp, grid, message)) in cases.iter().enumerate() {
         let mut text = small.replace("hidden = [16, 8], batch = 16", mlp);

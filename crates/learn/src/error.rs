@@ -29,16 +29,39 @@ pub enum LearnError {
 impl LearnError {
     pub(crate) fn out_of_range(
         name: &str,
-        found: impl ToString,
+        found: impl FoundValue,
         allowed: impl Into<String>,
     ) -> Self {
         Self::OutOfRange {
             name: name.into(),
-            found: found.to_string(),
+            found: found.text(),
             allowed: allowed.into(),
         }
     }
 }
+
+/// A value an error quotes: floats compactly (`1e300`, not three hundred digits).
+pub(crate) trait FoundValue {
+    fn text(&self) -> String;
+}
+
+impl FoundValue for f64 {
+    fn text(&self) -> String {
+        infogive_core::score::compact(*self)
+    }
+}
+
+macro_rules! found_as_is {
+    ($($t:ty),*) => {
+        $(impl FoundValue for $t {
+            fn text(&self) -> String {
+                self.to_string()
+            }
+        })*
+    };
+}
+
+found_as_is!(usize, u64, u32, i64, i32, &str, String);
 
 /// This crate's result type.
 pub type Result<T, E = LearnError> = std::result::Result<T, E>;
