@@ -351,7 +351,7 @@ fn a_failing_trial_keeps_the_finished_trials_and_exits_with_its_code() {
     let out = tmp.path().join("placement");
     let (code, err) = run_bin(&cfg, &out);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("placement"), "{err}");
+    assert!(err.contains("or raise zones.placement_tries"), "{err}");
     assert_whole_outputs(&out);
     assert_eq!(trials_in(&out), ["0", "1"]);
 }

@@ -37,7 +37,7 @@ pub enum ZonesError {
     /// Rejection sampling found no collision-free position for an object.
     #[error(
         "placement: no collision-free position for object {object} after {tries} tries; \
-         lower n_objects or object_half_size_m, or raise placement_tries"
+         lower zones.n_objects or zones.object_half_size_m, or raise zones.placement_tries"
     )]
     Placement {
         /// The object (0-based).
