@@ -106,7 +106,13 @@ fn curves_on<DB: DrawingBackend>(
     title: &str,
 ) -> Result<()> {
     root.fill(&WHITE).map_err(err)?;
-    let last = bands.len().saturating_sub(1).max(1) as f64;
+    // A single episode sits in the middle of the plot, not on its left edge.
+    let single = bands.len() == 1;
+    let (first, last) = if single {
+        (-0.5, 0.5)
+    } else {
+        (0.0, bands.len().saturating_sub(1).max(1) as f64)
+    };
     let lo = bands
         .iter()
         .map(|b| (b.mean - b.std).min(b.oracle))
@@ -126,14 +132,21 @@ fn curves_on<DB: DrawingBackend>(
         .margin(14)
         .x_label_area_size(44)
         .y_label_area_size(70)
-        .build_cartesian_2d(0f64..last, lo..hi)
+        .build_cartesian_2d(first..last, lo..hi)
         .map_err(err)?;
     chart
         .configure_mesh()
         .x_desc("episode")
         // At most one label per episode, so a short run's labels do not repeat.
         .x_labels((last as usize + 1).clamp(2, 10))
-        .x_label_formatter(&|x| format!("{x:.0}"))
+        // Episodes are whole: a label between two would round to one of them.
+        .x_label_formatter(&|x| {
+            if x.fract() == 0.0 && *x >= 0.0 {
+                format!("{x:.0}")
+            } else {
+                String::new()
+            }
+        })
         .y_desc("score from human per episode")
         .label_style(("sans-serif", 15))
         .draw()
@@ -170,6 +183,22 @@ fn curves_on<DB: DrawingBackend>(
         .map_err(err)?
         .label("learning agent (mean ± 1 std)")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], LEARNED.stroke_width(2)));
+    if let [b] = bands {
+        // A line needs two points: one episode is drawn as dots, and its band as a bar.
+        let x = b.episode as f64;
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(x, b.mean - b.std), (x, b.mean + b.std)],
+                LEARNED.mix(0.4).stroke_width(8),
+            )))
+            .map_err(err)?;
+        chart
+            .draw_series([
+                Circle::new((x, b.oracle), 6, ORACLE.filled()),
+                Circle::new((x, b.mean), 6, LEARNED.filled()),
+            ])
+            .map_err(err)?;
+    }
     // Dotted verticals at preference changes.
     let dots = 60;
     for &c in changes {
@@ -281,4 +310,38 @@ fn bars_on<DB: DrawingBackend>(
         .draw()
         .map_err(err)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn band(episode: usize) -> Band {
+        Band {
+            episode,
+            mean: 10.0 + episode as f64,
+            std: 2.0,
+            oracle: 15.0,
+        }
+    }
+
+    /// One episode has no line to draw: its two means are dots, so the plot is not empty;
+    /// longer runs are lines only.
+    #[test]
+    fn a_single_episode_is_drawn_as_dots() {
+        let tmp = tempfile::tempdir().unwrap();
+        for (bands, dots) in [(vec![band(0)], 2), (vec![band(0), band(1)], 0)] {
+            let (svg, png) = (tmp.path().join("c.svg"), tmp.path().join("c.png"));
+            let (svg_drawn, png_drawn) = draw_curves(&bands, &[], "t", &svg, &png);
+            svg_drawn.unwrap();
+            png_drawn.unwrap();
+            let text = std::fs::read_to_string(&svg).unwrap();
+            assert_eq!(
+                text.matches("<circle").count(),
+                dots,
+                "{} episodes",
+                bands.len()
+            );
+        }
+    }
 }
