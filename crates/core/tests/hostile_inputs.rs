@@ -544,3 +544,59 @@ fn an_agent_choosing_an_information_the_space_lacks_is_an_error() {
     .to_string();
     assert!(err.contains("the agent's choice"), "{err}");
 }
+
+#[test]
+fn twins_near_zero_or_one_are_both_expanded_in_exact_search() {
+    let forward = identity();
+    // At the snap boundary: {0} has 1e-12 + 3e-17, kept, while its complement's sum snaps
+    // to 1; telling {0} first leaves a residue that {0,3} then scales to 0.9.
+    let qa = 1e-12 + 3e-17;
+    let start = belief(&[vec![0.0, 0.5, 0.5, 0.0]]);
+    let trajectory = [
+        belief(&[vec![qa, (1.0 - qa) / 2.0, (1.0 - qa) / 2.0, 0.0]]),
+        belief(&[vec![0.45, 0.05, 0.05, 0.45]]),
+    ];
+    let infos = InfoSpace::new(
+        vec![
+            Information::new(0, vec![0], "{0}"),
+            Information::new(0, vec![1, 2, 3], "{1,2,3}"),
+            Information::new(0, vec![0, 3], "{0,3}"),
+        ],
+        start.layout(),
+    )
+    .unwrap();
+    let params = ScoreParams {
+        threshold: -1.0,
+        null: 0.0,
+        ..ScoreParams::default()
+    };
+    let score = EntropyScore::new(Weights::ones(start.layout()), params).unwrap();
+    let p = problem(&forward, &score, &start, &trajectory, &infos);
+    assert!(brute_force(&p).score > 0.29, "the instance lost its point");
+    assert_exact_is_brute(&p, "a marginal at the snap boundary");
+
+    // A small marginal that is not snapped: the complement's 1 − Σ is off by 2.6e-5 of it.
+    let start = belief(&[vec![1e-310, 5e-324, 1e-15, 0.999999999999999]]);
+    let agent = belief(&[vec![
+        1.0053916563481695e-12,
+        9.9999e-13,
+        0.9999999997129769,
+        2.850177121230712e-10,
+    ]]);
+    let trajectory = [agent.clone(), agent.clone(), agent];
+    let infos = InfoSpace::is_and_is_not(
+        start.layout(),
+        |_| (0..4).collect(),
+        |_, _, v| format!("{v}"),
+    )
+    .unwrap();
+    let weights = Weights::new(&[vec![0.5, 1000.0, 1000.0, 1.0]], None).unwrap();
+    let params = ScoreParams {
+        f: GainFn::Square,
+        threshold: -1.0,
+        ..ScoreParams::default()
+    };
+    let score = EntropyScore::new(weights, params).unwrap();
+    let p = problem(&forward, &score, &start, &trajectory, &infos);
+    assert_exact_is_brute(&p, "a small marginal");
+}

@@ -258,6 +258,7 @@ impl InfoPlanner {
                 &factor_infos,
                 &self.ranking.ranks,
                 !self.ranking.changed_any,
+                exact.then_some(&self.ranking.marginals[..]),
             );
             let ctx = LayerContext {
                 layout: &layout,

@@ -8,7 +8,14 @@
 //! doubled the nodes that follow it, and a beam of 16 held a handful of distinct beliefs.
 //! The planner expands one twin per class and layer: the one first in the documented tie
 //! order (higher marginal, then lower index), the one the merge keeps when the children are
-//! equal.
+//! equal. Exact search expands a class whole where a member's marginal is near 0 or 1 but
+//! not at it ([`EXACT_EDGE`]), since there the children differ by more than rounding.
+
+/// In exact search a class is expanded whole in a layer where a member's marginal lies
+/// within this of 0 or 1 without being 0 or 1: there the two sides' separate sums (Σ_S B_A
+/// and Σ_{S^c} B_A) leave residues that are large relative to the small side, or snap on
+/// one side only, and a later update can scale them up, so the children are not the same.
+pub(crate) const EXACT_EDGE: f64 = 1e-6;
 
 /// Above this many informations on one factor, twins are found through a hash map rather
 /// than by comparing every pair (a space of every subset of 16 values took seconds a plan).
@@ -25,6 +32,8 @@ pub(crate) struct Twins {
     active: Vec<Vec<u32>>,
     /// Per class (by its lowest index), the best rank seen so far in the current factor.
     best_rank: Vec<u32>,
+    /// Per class, whether it is expanded whole in this layer ([`EXACT_EDGE`]).
+    whole: Vec<bool>,
 }
 
 impl Twins {
@@ -59,6 +68,8 @@ impl Twins {
         }
         self.best_rank.clear();
         self.best_rank.resize(n, u32::MAX);
+        self.whole.clear();
+        self.whole.resize(n, false);
         self.active.clear();
     }
 
@@ -80,12 +91,15 @@ impl Twins {
     /// Per factor, the informations to expand in a layer whose ranks are `ranks` (0 for
     /// null, `ranks[j + 1]` for information j; lower comes first): of each class, its
     /// best-ranked member. Without twins, `factor_infos` itself. With `same_ranks` (no
-    /// marginal changed since the last call in this plan) the last answer stands.
+    /// marginal changed since the last call in this plan) the last answer stands. With
+    /// `exact_marginals` (exact search), a class with a member within [`EXACT_EDGE`] of 0
+    /// or 1 is expanded whole.
     pub(crate) fn active<'a>(
         &'a mut self,
         factor_infos: &'a [Vec<u32>],
         ranks: &[u32],
         same_ranks: bool,
+        exact_marginals: Option<&[f64]>,
     ) -> &'a [Vec<u32>] {
         if !self.any {
             return factor_infos;
@@ -98,17 +112,28 @@ impl Twins {
             for &j in infos {
                 let class = self.class_of[j as usize] as usize;
                 self.best_rank[class] = self.best_rank[class].min(ranks[j as usize + 1]);
+                if exact_marginals.is_some_and(|m| near_edge(m[j as usize])) {
+                    self.whole[class] = true;
+                }
             }
             active.clear();
             active.extend(infos.iter().copied().filter(|&j| {
-                self.best_rank[self.class_of[j as usize] as usize] == ranks[j as usize + 1]
+                let class = self.class_of[j as usize] as usize;
+                self.whole[class] || self.best_rank[class] == ranks[j as usize + 1]
             }));
             for &j in infos {
-                self.best_rank[self.class_of[j as usize] as usize] = u32::MAX;
+                let class = self.class_of[j as usize] as usize;
+                self.best_rank[class] = u32::MAX;
+                self.whole[class] = false;
             }
         }
         &self.active
     }
+}
+
+/// Within [`EXACT_EDGE`] of 0 or 1, and neither.
+fn near_edge(q: f64) -> bool {
+    (q > 0.0 && q < EXACT_EDGE) || (q < 1.0 && q > 1.0 - EXACT_EDGE)
 }
 
 #[cfg(test)]
@@ -176,26 +201,59 @@ mod tests {
         assert_eq!(twins.class_of, vec![0, 0, 2, 2, 2, 5, 5]);
         let r = ranks(&[4, 1, 6, 3, 2, 5, 0], 7);
         assert_eq!(
-            twins.active(&factor_infos, &r, false),
+            twins.active(&factor_infos, &r, false, None),
             &[vec![1, 4], vec![6]]
         );
         let r = ranks(&[0, 2, 5, 1, 3, 4, 6], 7);
         assert_eq!(
-            twins.active(&factor_infos, &r, false),
+            twins.active(&factor_infos, &r, false, None),
             &[vec![0, 2], vec![5]]
         );
         // Told the ranks are the same, it answers as last time without looking.
         let other = ranks(&[4, 1, 6, 3, 2, 5, 0], 7);
         assert_eq!(
-            twins.active(&factor_infos, &other, true),
+            twins.active(&factor_infos, &other, true, None),
             &[vec![0, 2], vec![5]]
         );
         // A new plan starts afresh even when told the ranks are the same.
         twins.find(&factor_infos, |j| &masks[j as usize]);
         assert_eq!(
-            twins.active(&factor_infos, &other, true),
+            twins.active(&factor_infos, &other, true, None),
             &[vec![1, 4], vec![6]]
         );
+    }
+
+    /// In exact search a class with a member near 0 or 1 (not at it) is expanded whole; at
+    /// 0 or 1, or in pruned search, one member stands for it.
+    #[test]
+    fn exact_search_expands_a_class_near_the_edges_whole() {
+        let masks: Vec<Vec<bool>> = vec![
+            vec![true, false],
+            vec![false, true],
+            vec![true, false],
+            vec![false, true],
+        ];
+        let factor_infos = vec![vec![0, 1], vec![2, 3]];
+        let r = ranks(&[0, 1, 2, 3], 4);
+        let mut twins = Twins::default();
+        for (marginals, expanded) in [
+            ([1e-9, 1.0 - 1e-9, 0.5, 0.5], vec![vec![0, 1], vec![2]]),
+            ([0.3, 0.7, 1.0 - 1e-7, 1e-7], vec![vec![0], vec![2, 3]]),
+            ([0.0, 1.0, 1e-5, 1.0 - 1e-5], vec![vec![0], vec![2]]),
+        ] {
+            twins.find(&factor_infos, |j| &masks[j as usize]);
+            assert_eq!(
+                twins.active(&factor_infos, &r, false, Some(&marginals)),
+                &expanded[..],
+                "{marginals:?}"
+            );
+            twins.find(&factor_infos, |j| &masks[j as usize]);
+            assert_eq!(
+                twins.active(&factor_infos, &r, false, None),
+                &[vec![0], vec![2]],
+                "{marginals:?}, pruned"
+            );
+        }
     }
 
     #[test]
@@ -209,6 +267,9 @@ mod tests {
         let mut twins = Twins::default();
         twins.find(&factor_infos, |j| &masks[j as usize]);
         let r = ranks(&[2, 1, 0], 3);
-        assert_eq!(twins.active(&factor_infos, &r, false), &[vec![0, 1, 2]]);
+        assert_eq!(
+            twins.active(&factor_infos, &r, false, None),
+            &[vec![0, 1, 2]]
+        );
     }
 }
