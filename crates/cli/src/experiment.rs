@@ -326,6 +326,15 @@ impl Outputs {
         }
     }
 
+    /// Writes `summary.json`, pretty-printed.
+    pub(crate) fn summary(&mut self, dir: &Path, summary: &impl serde::Serialize) {
+        let path = dir.join("summary.json");
+        let written = serde_json::to_string_pretty(summary)
+            .map_err(anyhow::Error::from)
+            .and_then(|json| crate::write_atomically(&path, (json + "\n").as_bytes()));
+        self.keep(&path, written);
+    }
+
     fn lost(&mut self, path: &Path, e: anyhow::Error) {
         self.unwritten.push(path.file_name().map_or_else(
             || path.display().to_string(),
@@ -554,13 +563,7 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
     let table = written.table(dir, &summary);
     // Last, so that it names every file that could not be written.
     summary.unwritten = written.unwritten.clone();
-    let summary_path = dir.join("summary.json");
-    written.keep(
-        &summary_path,
-        serde_json::to_string_pretty(&summary)
-            .map_err(anyhow::Error::from)
-            .and_then(|json| crate::write_atomically(&summary_path, (json + "\n").as_bytes())),
-    );
+    written.summary(dir, &summary);
     if let Some(e) = failure {
         eprintln!(
             "the {} finished trials of {} are in {}",

@@ -693,13 +693,7 @@ fn write_outputs(
     }
     // Last, so that it names every file that could not be written.
     summary.unwritten = written.unwritten.clone();
-    let summary_json = dir.join("summary.json");
-    written.keep(
-        &summary_json,
-        serde_json::to_string_pretty(&summary)
-            .map_err(anyhow::Error::from)
-            .and_then(|json| crate::write_atomically(&summary_json, (json + "\n").as_bytes())),
-    );
+    written.summary(dir, &summary);
     match written.first_error {
         Some(e) => Err(e),
         None => Ok(summary),
