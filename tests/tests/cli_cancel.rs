@@ -30,8 +30,7 @@ fn a_cancelled_sweep_leaves_a_readable_log_and_the_finished_trials() {
         "an interrupted run exits as a shell reports an interrupted command"
     );
     stopper.join().unwrap();
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let summary = read_summary(&out);
     let csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
     let finished = csv.lines().count() - 1;
     assert!(!out.join("log.mcap.tmp").exists());

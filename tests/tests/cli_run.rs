@@ -127,8 +127,7 @@ fn run_writes_outputs_and_the_log_agrees_with_the_core_math() {
     assert_eq!(checked, total_steps);
 
     // summary.json agrees with episodes.csv.
-    let summary: Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let summary = read_summary(&out);
     for (r, row) in summary["rows"].as_array().unwrap().iter().enumerate() {
         let scores: Vec<f64> = lines
             .iter()
@@ -436,8 +435,7 @@ fn a_log_that_cannot_be_written_loses_the_log_not_the_trials() {
         1 + 12,
         "every finished trial is in episodes.csv"
     );
-    let summary: Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let summary = read_summary(&out);
     assert_eq!(
         summary["unwritten"],
         serde_json::json!(["log.mcap"]),
@@ -462,8 +460,7 @@ fn a_log_that_cannot_be_created_loses_the_log_not_the_trials() {
         cli(&["run", &cfg, "--out", out.to_str().unwrap(), "--seed", "7"]),
         1
     );
-    let summary: Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let summary = read_summary(&out);
     assert_eq!(summary["seed"], 7, "the trials ran and were written");
     assert!(out.join("table.md").is_file() && out.join("episodes.csv").is_file());
     assert!(
@@ -498,9 +495,7 @@ fn a_table_file_that_cannot_be_written_loses_only_itself() {
             }
         }
         if lost != "summary.json" {
-            let summary: Value =
-                serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
-                    .unwrap();
+            let summary = read_summary(&out);
             assert_eq!(
                 summary["unwritten"],
                 serde_json::json!([lost]),

@@ -11,6 +11,11 @@ pub fn cli(args: &[&str]) -> i32 {
     infogive_cli::main_with_args(all)
 }
 
+/// The `summary.json` a command wrote into `dir`.
+pub fn read_summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
 /// Every message of an MCAP file: (topic, log_time, JSON).
 /// The log's one `infogive` metadata record, found through the summary's index.
 pub fn read_metadata(path: &Path) -> std::collections::BTreeMap<String, String> {

@@ -46,6 +46,11 @@ fn outputs() -> impl Iterator<Item = &'static str> {
         .chain(["summary.json", "log.mcap"])
 }
 
+/// The `summary.json` a command wrote into `dir`.
+fn read_summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
 fn run(cfg: &Path, out: &Path, threads: &str) -> i32 {
     command("learn", cfg, out, threads)
 }
@@ -79,8 +84,7 @@ fn learn_writes_curves_plots_summary_and_a_log_with_training() {
         "a line per trial and episode"
     );
     assert!(curves.starts_with("trial,episode,learned_score,oracle_score,epsilon,info_per_step"));
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out1.join("summary.json")).unwrap()).unwrap();
+    let summary = read_summary(&out1);
     assert!(summary["after_decay_ratio"].is_number());
     assert_eq!(summary["changes"][0]["episode"], 4);
 
@@ -150,8 +154,7 @@ fn run_and_learn_into_one_folder_never_mix_their_files() {
     for f in LEARN_ONLY_FILES {
         assert!(!out.join(f).exists(), "run left learn's {f}");
     }
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let summary = read_summary(&out);
     assert!(summary["rows"].is_array(), "summary.json is run's");
 }
 
@@ -168,8 +171,7 @@ fn a_file_that_cannot_be_written_is_lost_alone_and_named_in_the_summary() {
     for f in outputs().filter(|&f| f != "curves.csv") {
         assert!(out.join(f).is_file(), "{f} was not written");
     }
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let summary = read_summary(&out);
     assert_eq!(summary["unwritten"], serde_json::json!(["curves.csv"]));
     assert!(summary["failure"].is_null() && summary["cancelled"] == false);
 }
@@ -328,8 +330,7 @@ fn a_failing_trial_keeps_the_finished_trials_and_exits_with_its_code() {
     );
     assert_whole_outputs(&out);
     assert_eq!(trials_in(&out), ["0"]);
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let s = read_summary(&out);
     assert_eq!(s["trials"], 1);
     assert_eq!(s["trials_asked"], 2);
     assert_eq!(s["cancelled"], false);
