@@ -107,11 +107,9 @@ fn curves_on<DB: DrawingBackend>(
 ) -> Result<()> {
     root.fill(&WHITE).map_err(err)?;
     // A single episode sits in the middle of the plot, not on its left edge.
-    let single = bands.len() == 1;
-    let (first, last) = if single {
-        (-0.5, 0.5)
-    } else {
-        (0.0, bands.len().saturating_sub(1).max(1) as f64)
+    let (first, last) = match bands {
+        [_] => (-0.5, 0.5),
+        _ => (0.0, bands.len().saturating_sub(1).max(1) as f64),
     };
     let lo = bands
         .iter()
