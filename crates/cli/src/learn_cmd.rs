@@ -198,7 +198,8 @@ fn run_trial_in<D: Domain>(
     let mut human_row = row.clone();
     for episode in 0..lc.episodes {
         if let Some(c) = lc.changes.iter().find(|c| c.episode == episode) {
-            agent.reset_epsilon(c.epsilon).map_err(bad_input)?;
+            let decay = c.decay_episodes.unwrap_or(lc.decay_episodes);
+            agent.restart_epsilon(c.epsilon, decay).map_err(bad_input)?;
         }
         human_row.human.weights = lc.weights_at(&row.human.weights, episode).to_vec();
         let h = human_parts(&human_row, &sizes)?;
@@ -283,8 +284,9 @@ fn run_trial(exp: &Experiment, lc: &LearnConfig, trial: usize) -> Result<TrialOu
 pub struct Recovery {
     /// The change's episode.
     pub episode: usize,
-    /// Episodes after the change until a window of [`RECOVERY_WINDOW`] episodes reaches
-    /// [`TARGET_RATIO`] of the oracle's mean score (none: not within the segment).
+    /// Episodes played under the new preferences until the agent is back: the smallest k
+    /// such that the last [`RECOVERY_WINDOW`] of those k episodes reach [`TARGET_RATIO`] of
+    /// the oracle's mean score together (none: not within the segment).
     pub recovery_episodes: Option<usize>,
     /// Mean learned / mean oracle over the segment's second half.
     pub late_ratio: f64,
@@ -330,15 +332,18 @@ pub struct LearnSummary {
     /// Mean learned / mean oracle over the last quarter of the episodes (or of the last
     /// preference segment).
     pub final_ratio: f64,
-    /// The episodes the after-decay figures average over: `[from, to)`.
-    pub after_decay_episodes: [usize; 2],
+    /// The episodes the after-decay figures average over: `[from, to)`, from the end of the
+    /// ε decay to the first preference change (or the end); none when the decay does not
+    /// end before it, and then the three figures below are none too.
+    pub after_decay_episodes: Option<[usize; 2]>,
     /// Mean learned score per episode after the decay.
-    pub after_decay_learned: f64,
+    pub after_decay_learned: Option<f64>,
     /// Mean oracle score per episode over the same episodes.
-    pub after_decay_oracle: f64,
+    pub after_decay_oracle: Option<f64>,
     /// Their ratio (the target is ≥ 0.9).
-    pub after_decay_ratio: f64,
-    /// Episodes until a window first reaches the target ratio from the start.
+    pub after_decay_ratio: Option<f64>,
+    /// Episodes played from the start until the last [`RECOVERY_WINDOW`] of them first reach
+    /// the target ratio together (as `recovery_episodes`), before the first change.
     pub learning_episodes: Option<usize>,
     /// Per preference change.
     pub changes: Vec<Recovery>,
@@ -360,18 +365,31 @@ fn episode_means(points: &[CurvePoint], episodes: usize) -> Vec<(f64, f64)> {
         .collect()
 }
 
+fn mean_of(means: &[(f64, f64)], part: impl Fn(&(f64, f64)) -> f64) -> f64 {
+    means.iter().map(part).sum::<f64>() / means.len().max(1) as f64
+}
+
 fn ratio(means: &[(f64, f64)]) -> f64 {
     let l: f64 = means.iter().map(|m| m.0).sum();
     let o: f64 = means.iter().map(|m| m.1).sum();
     if o == 0.0 { f64::NAN } else { l / o }
 }
 
-/// Episodes from `from` until a window of means in `[from, to)` reaches the target.
+/// Episodes played from `from` until the last [`RECOVERY_WINDOW`] of them reach the target
+/// together: the smallest k with the means of `[from + k − window, from + k)` at
+/// [`TARGET_RATIO`] or above, with `from + k ≤ to` (a window never reaches before `from`
+/// nor is cut short at `to`).
 fn recovery(means: &[(f64, f64)], from: usize, to: usize) -> Option<usize> {
-    (from..to).find_map(|s| {
-        let end = (s + RECOVERY_WINDOW).min(to);
-        (ratio(&means[s..end]) >= TARGET_RATIO).then_some(s - from)
+    (from + RECOVERY_WINDOW..=to.min(means.len())).find_map(|end| {
+        (ratio(&means[end - RECOVERY_WINDOW..end]) >= TARGET_RATIO).then_some(end - from)
     })
+}
+
+/// The after-decay window `[from, to)`: from the end of the ε decay to the first change (or
+/// the end of the run); none when the decay does not end before it.
+fn after_decay_window(decay_episodes: f64, first_change: usize) -> Option<[usize; 2]> {
+    let from = decay_episodes.ceil() as usize;
+    (from < first_change).then_some([from, first_change])
 }
 
 /// Reads, checks and runs a learning config; writes every output into the folder.
@@ -417,15 +435,27 @@ pub fn run_learn(config: &Path, out: Option<PathBuf>, threads: Option<usize>) ->
         .build()
         .context("starting worker threads")?;
     let summary = pool.install(|| learn_experiment(&exp, &lc, &dir))?;
+    let after_decay = match (
+        summary.after_decay_ratio,
+        summary.after_decay_learned,
+        summary.after_decay_oracle,
+    ) {
+        (Some(r), Some(l), Some(o)) => format!("{r:.3} ({l:.1} / {o:.1})"),
+        _ => format!(
+            "none (the ε decay of {} episodes does not end before episode {})",
+            summary.decay_episodes,
+            summary
+                .changes
+                .first()
+                .map_or(summary.episodes, |c| c.episode)
+        ),
+    };
     println!(
-        "{}: {} trials x {} episodes in {}: after the decay learned/oracle = {:.3} ({:.1} / {:.1}), last quarter {:.3}{}",
+        "{}: {} trials x {} episodes in {}: after the decay learned/oracle = {after_decay}, last quarter {:.3}{}",
         summary.experiment,
         summary.trials,
         summary.episodes,
         dir.display(),
-        summary.after_decay_ratio,
-        summary.after_decay_learned,
-        summary.after_decay_oracle,
         summary.final_ratio,
         summary
             .changes
@@ -600,7 +630,7 @@ fn write_outputs(
     // summary.json
     let means = episode_means(&points, lc.episodes);
     let first_change = lc.changes.first().map_or(lc.episodes, |c| c.episode);
-    let from = (lc.decay_episodes.ceil() as usize).min(first_change.saturating_sub(1));
+    let after_decay = after_decay_window(lc.decay_episodes, first_change);
     let changes = lc
         .changes
         .iter()
@@ -638,12 +668,10 @@ fn write_outputs(
             let from = lc.episodes - (lc.episodes - seg).div_ceil(4);
             ratio(&means[from..])
         },
-        after_decay_episodes: [from, first_change],
-        after_decay_learned: means[from..first_change].iter().map(|m| m.0).sum::<f64>()
-            / (first_change - from).max(1) as f64,
-        after_decay_oracle: means[from..first_change].iter().map(|m| m.1).sum::<f64>()
-            / (first_change - from).max(1) as f64,
-        after_decay_ratio: ratio(&means[from..first_change]),
+        after_decay_episodes: after_decay,
+        after_decay_learned: after_decay.map(|[a, b]| mean_of(&means[a..b], |m| m.0)),
+        after_decay_oracle: after_decay.map(|[a, b]| mean_of(&means[a..b], |m| m.1)),
+        after_decay_ratio: after_decay.map(|[a, b]| ratio(&means[a..b])),
         learning_episodes: recovery(&means, 0, first_change),
         changes,
         runtime_s: started.elapsed().as_secs_f64(),
@@ -724,4 +752,53 @@ fn write_log(
         }
     }
     log.finish().map(|_| ())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Means whose learned / oracle ratio per episode is `ratios` (oracle 100 throughout).
+    fn means(ratios: &[f64]) -> Vec<(f64, f64)> {
+        ratios.iter().map(|&r| (100.0 * r, 100.0)).collect()
+    }
+
+    #[test]
+    fn recovery_counts_episodes_to_the_end_of_the_first_window_at_the_target() {
+        // Change at 2; episodes 2..=4 average 0.8, 3..=5 average 0.95: back after 4
+        // episodes under the new preferences (episodes 2, 3, 4 and 5).
+        let m = means(&[1.0, 1.0, 0.5, 0.9, 1.0, 0.95, 0.9, 1.0]);
+        assert_eq!(recovery(&m, 2, m.len()), Some(4));
+        // Already at the target over the first three: 3, never fewer than a window.
+        let m = means(&[1.0, 1.0, 1.0, 1.0]);
+        assert_eq!(recovery(&m, 0, 4), Some(RECOVERY_WINDOW));
+    }
+
+    #[test]
+    fn recovery_never_cuts_a_window_short_at_the_segment_end() {
+        // One good episode at the end of the segment is not a recovery.
+        let m = means(&[0.5, 0.5, 0.5, 0.5, 1.0]);
+        assert_eq!(recovery(&m, 0, 5), None);
+        // A window that would run into the next segment does not count either.
+        let m = means(&[0.5, 0.5, 1.0, 1.0, 1.0, 1.0]);
+        assert_eq!(recovery(&m, 0, 4), None);
+        assert_eq!(recovery(&m, 0, 5), Some(5));
+        // Too short a segment for any window.
+        assert_eq!(recovery(&m, 3, 5), None);
+    }
+
+    #[test]
+    fn the_ratio_is_of_sums_not_a_mean_of_ratios() {
+        let m = vec![(50.0, 100.0), (300.0, 300.0)];
+        assert!((ratio(&m) - 350.0 / 400.0).abs() < 1e-15);
+        assert!(ratio(&[(1.0, 0.0)]).is_nan());
+    }
+
+    #[test]
+    fn the_after_decay_window_exists_only_when_the_decay_ends_before_the_change() {
+        assert_eq!(after_decay_window(20.0, 60), Some([20, 60]));
+        assert_eq!(after_decay_window(19.5, 30), Some([20, 30]));
+        assert_eq!(after_decay_window(20.0, 20), None);
+        assert_eq!(after_decay_window(20.0, 15), None);
+    }
 }

@@ -54,6 +54,8 @@ pub struct RawMlp {
     pub l2: f64,
     /// Batch rows (default 100).
     pub batch: usize,
+    /// The hidden layers' activation: `sigmoid` (default, the paper's), `tanh` or `relu`.
+    pub activation: Activation,
 }
 
 impl Default for RawMlp {
@@ -64,6 +66,7 @@ impl Default for RawMlp {
             learning_rate: m.learning_rate,
             l2: m.l2,
             batch: m.batch_size,
+            activation: m.activation,
         }
     }
 }
@@ -78,6 +81,10 @@ pub struct PreferenceChange {
     pub weights: Vec<f64>,
     /// ε restarts its decay from this value.
     pub epsilon: f64,
+    /// Episodes over which the restarted ε decays to `epsilon.end` (default: the first
+    /// decay's `decay_episodes`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub decay_episodes: Option<f64>,
 }
 
 /// `[learn]` as written.
@@ -281,6 +288,7 @@ impl LearnConfig {
             learning_rate: m.learning_rate,
             l2: m.l2,
             batch_size: m.batch,
+            activation: m.activation,
             ..MlpConfig::default()
         };
         mlp.check().map_err(|e| {
@@ -335,6 +343,15 @@ impl LearnConfig {
                     &format!("learn.changes[{i}].epsilon"),
                     c.epsilon,
                     "[0, 1]",
+                ));
+            }
+            if let Some(d) = c.decay_episodes
+                && !(d.is_finite() && d > 0.0)
+            {
+                return Err(out_of_range(
+                    &format!("learn.changes[{i}].decay_episodes"),
+                    infogive_core::score::compact(d),
+                    "a finite number > 0",
                 ));
             }
             if c.weights.len() != row.human.weights.len() {

@@ -23,8 +23,9 @@ pub struct EpisodeStart<'a> {
 pub struct PlanRecord<'a> {
     /// The timestep the plan starts at.
     pub t: usize,
-    /// Why the agent planned: `start`, `observation` (a violated determinization) or
-    /// `exhausted` (the acting plan ran out) or `horizon` (the information window ran out).
+    /// Why the agent planned: `start`, `observation` (a violated determinization),
+    /// `exhausted` (the acting plan ran out), `horizon` (the information window ran out) or
+    /// `explored` (the last step gave another information than the plan's).
     pub reason: &'static str,
     /// `exact` or `pruned`.
     pub mode: &'static str,

@@ -135,6 +135,7 @@ pub fn run_episode<D: Domain>(
         infos: &infos,
         actions: VecDeque::new(),
         infos_ahead: VecDeque::new(),
+        window: VecDeque::new(),
         pending: VecDeque::new(),
     };
     let mut belief = domain.initial_belief();
@@ -150,6 +151,7 @@ pub fn run_episode<D: Domain>(
         terminated: false,
     };
     let mut previous_given = false;
+    let mut stale = false;
     let true_entropy = human.score.entropy_form();
     let repeat_penalty = true_entropy.map_or(0.0, |e| e.params().repeat_penalty);
 
@@ -184,6 +186,7 @@ pub fn run_episode<D: Domain>(
                 &mut summary,
                 observer,
             )?;
+            stale = false;
         }
         let Some(action) = plans.actions.pop_front() else {
             break;
@@ -202,21 +205,31 @@ pub fn run_episode<D: Domain>(
                 &mut summary,
                 observer,
             )?;
+            stale = false;
         }
-        let mut planned = plans.infos_ahead.pop_front().flatten();
-        if domain.violates(&predicted, &outcome.observation) && !domain.is_done() {
+        let reason = if domain.violates(&predicted, &outcome.observation) && !domain.is_done() {
+            Some(Reason::Observation)
+        } else if stale && !plans.infos_ahead.is_empty() {
+            Some(Reason::Explored)
+        } else {
+            None
+        };
+        if let Some(reason) = reason {
             plans.replan(
                 domain,
                 &belief,
                 now(&human_belief),
-                Reason::Observation,
+                reason,
                 agent,
                 &mut summary,
                 observer,
             )?;
-            planned = plans.infos_ahead.pop_front().flatten();
         }
+        let planned = plans.next_info();
         let choice = agent.choose(planned, &infos);
+        // The rest of the window was planned from the belief the planned information would
+        // have left: an explored one leaves another, so the policy plans again from it.
+        stale = choice.info != planned;
         if let Some(j) = choice.info.filter(|&j| j >= infos.len()) {
             return Err(CoreError::OutOfRange {
                 name: format!("the agent's choice at step {t}"),
@@ -325,15 +338,20 @@ enum Reason {
     Exhausted,
     /// The information window ran out: only the information plan is redone.
     Horizon,
+    /// The agent gave another information than the plan's (ε-greedy exploration): the
+    /// rest of the window assumed the plan's, so the information plan is redone from the
+    /// human's belief now, over the same predicted τ.
+    Explored,
 }
 
 /// Every `reason` a plan record can give, as the log writes it (the `/infogive/plan`
 /// schema's enum is built from it, so a reason missing here fails the log-schema tests).
-pub const PLAN_REASONS: [&str; 4] = [
+pub const PLAN_REASONS: [&str; 5] = [
     Reason::Start.name(),
     Reason::Observation.name(),
     Reason::Exhausted.name(),
     Reason::Horizon.name(),
+    Reason::Explored.name(),
 ];
 
 impl Reason {
@@ -343,6 +361,7 @@ impl Reason {
             Reason::Observation => "observation",
             Reason::Exhausted => "exhausted",
             Reason::Horizon => "horizon",
+            Reason::Explored => "explored",
         }
     }
 }
@@ -364,6 +383,8 @@ struct Plans<'a, D: Domain> {
     infos: &'a InfoSpace,
     actions: VecDeque<D::Action>,
     infos_ahead: VecDeque<Option<usize>>,
+    /// τ_{B_A} of the steps `infos_ahead` plans, in step.
+    window: VecDeque<FactoredBelief>,
     pending: VecDeque<FactoredBelief>,
 }
 
@@ -380,7 +401,12 @@ impl<D: Domain> Plans<'_, D> {
         observer: &mut dyn Observer,
     ) -> Result<()> {
         let started = Instant::now();
-        if reason != Reason::Horizon {
+        if reason == Reason::Explored {
+            // The window's remaining steps go back in front of the beliefs after it.
+            while let Some(b) = self.window.pop_back() {
+                self.pending.push_front(b);
+            }
+        } else if reason != Reason::Horizon {
             let plan = domain.plan_actions(belief);
             self.pending.clear();
             if reason == Reason::Observation {
@@ -423,6 +449,13 @@ impl<D: Domain> Plans<'_, D> {
             runtime_s,
         });
         self.infos_ahead = info_plan.infos.into();
+        self.window = trajectory.into();
         Ok(())
+    }
+
+    /// The planned information of the step now, leaving the rest of the window.
+    fn next_info(&mut self) -> Option<usize> {
+        self.window.pop_front();
+        self.infos_ahead.pop_front().flatten()
     }
 }

@@ -383,6 +383,7 @@ pub struct LearningAgent {
     row: Vec<f64>,
     entries: Vec<f64>,
     steps: u64,
+    gradient_steps: u64,
     train_steps: usize,
 }
 
@@ -448,6 +449,7 @@ impl LearningAgent {
             learn_null: config.score.learn_null,
             snapshot: OnceCell::new(),
             steps: 0,
+            gradient_steps: 0,
             train_steps: config.train_steps,
             diverged: false,
         })
@@ -474,6 +476,12 @@ impl LearningAgent {
         self.epsilon.reset(value)
     }
 
+    /// Restarts the ε decay from `value` (in [0, 1]) over `decay_episodes` (finite, > 0)
+    /// from now on. The network and D are kept.
+    pub fn restart_epsilon(&mut self, value: f64, decay_episodes: f64) -> Result<()> {
+        self.epsilon.restart(value, decay_episodes)
+    }
+
     /// The current learned score (a copy of the network), in score units.
     pub fn score(&self) -> AgentScore {
         self.snapshot().clone()
@@ -497,6 +505,11 @@ impl LearningAgent {
     /// Timesteps seen so far.
     pub fn steps(&self) -> u64 {
         self.steps
+    }
+
+    /// Minibatch gradient steps taken so far (`train_steps` a timestep once D holds a row).
+    pub fn gradient_steps(&self) -> u64 {
+        self.gradient_steps
     }
 
     /// True once a training step's loss was not a finite number: the network diverged
@@ -575,6 +588,7 @@ impl InfoAgent for LearningAgent {
             for k in 0..self.train_steps {
                 let (x, y) = self.sampler.sample(&self.data);
                 let l = self.mlp.train_step(x, y);
+                self.gradient_steps += 1;
                 self.diverged |= !l.is_finite();
                 if k == 0 {
                     loss = Some(l);

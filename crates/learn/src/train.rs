@@ -228,8 +228,22 @@ impl EpsilonSchedule {
     /// Restarts the decay from `value` (in [0, 1]), e.g. when the human's preferences
     /// change (§5.2).
     pub fn reset(&mut self, value: f64) -> Result<()> {
+        self.restart(value, self.decay_episodes)
+    }
+
+    /// Restarts the decay from `value` (in [0, 1]) towards the same end, over
+    /// `decay_episodes` (finite and > 0) from now on.
+    pub fn restart(&mut self, value: f64, decay_episodes: f64) -> Result<()> {
         check_probability("epsilon.reset", value)?;
+        if !(decay_episodes.is_finite() && decay_episodes > 0.0) {
+            return Err(LearnError::out_of_range(
+                "epsilon.reset_decay_episodes",
+                decay_episodes,
+                "a finite number > 0",
+            ));
+        }
         self.start = value;
+        self.decay_episodes = decay_episodes;
         self.episode = 0;
         Ok(())
     }

@@ -5,6 +5,7 @@
 use infogive_core::domain::{Domain, FactorSpec, Outcome};
 use infogive_core::observer::{NoObserver, Observer, TrainRecord};
 use infogive_core::prelude::*;
+use infogive_core::runner::Choice;
 use infogive_learn::prelude::*;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -180,6 +181,7 @@ fn run(episodes: usize, seed: u64, penalty: f64) -> (Vec<(f64, f64)>, LearningAg
     for e in 0..episodes {
         let world = seed * 1000 + e as u64;
         let mut trains = Trains::default();
+        let gradient_steps_before = agent.gradient_steps();
         let learned = run_episode(
             &mut Tiny::new(FACTORS, VALUES, world),
             &human,
@@ -191,7 +193,12 @@ fn run(episodes: usize, seed: u64, penalty: f64) -> (Vec<(f64, f64)>, LearningAg
         assert_eq!(
             trains.0.len(),
             learned.steps,
-            "one training step per timestep"
+            "one training record per timestep"
+        );
+        assert_eq!(
+            agent.gradient_steps() - gradient_steps_before,
+            (learned.steps * config(penalty > 0.0).train_steps) as u64,
+            "train_steps minibatch steps per timestep"
         );
         let oracle = run_episode(
             &mut Tiny::new(FACTORS, VALUES, world),
@@ -309,5 +316,137 @@ fn exploration_follows_epsilon_and_reset() {
     assert!(
         (100..300).contains(&nulls),
         "null drawn uniformly too: {nulls}"
+    );
+}
+
+/// Gives information `info` instead of the plan's at step `at`, flagged as explored;
+/// otherwise the plan's.
+struct ExploresOnce<'a> {
+    score: &'a EntropyScore,
+    at: usize,
+    info: usize,
+    t: usize,
+}
+
+impl InfoAgent for ExploresOnce<'_> {
+    fn planning_score(&self) -> &dyn Score {
+        self.score
+    }
+    fn choose(&mut self, planned: Option<usize>, _infos: &InfoSpace) -> Choice {
+        let t = self.t;
+        self.t += 1;
+        if t == self.at && planned != Some(self.info) {
+            Choice {
+                info: Some(self.info),
+                explored: true,
+            }
+        } else {
+            Choice {
+                info: planned,
+                explored: false,
+            }
+        }
+    }
+}
+
+/// Each plan's (t, reason, B_H, τ) and each step's B_H after it.
+#[derive(Default)]
+struct Plans {
+    plans: Vec<(usize, &'static str, FactoredBelief, Vec<FactoredBelief>)>,
+    after: Vec<FactoredBelief>,
+}
+
+impl Observer for Plans {
+    fn plan(&mut self, r: &infogive_core::observer::PlanRecord<'_>) {
+        self.plans.push((
+            r.t,
+            r.reason,
+            r.start_belief.clone(),
+            r.agent_belief_trajectory.to_vec(),
+        ));
+    }
+    fn step(&mut self, r: &infogive_core::observer::StepRecord<'_>) {
+        self.after.push(r.human_belief_after.clone());
+    }
+}
+
+#[test]
+fn an_explored_information_replans_the_window_from_the_belief_it_left() {
+    let score = truth(0.0);
+    let start = FactoredBelief::uniform(Layout::uniform(FACTORS, VALUES).unwrap());
+    let forward = SymmetricNoise::new(0.0).unwrap();
+    let human = Human {
+        forward: &forward,
+        score: &score,
+        start: &start,
+    };
+    let ec = EpisodeConfig {
+        mode: PlanMode::Pruned { beam_width: 8 },
+        ..EpisodeConfig::default()
+    };
+    let mut replanned = 0;
+    for world in 0..20u64 {
+        // The planner that knows R_H never explores, so it never plans for that reason.
+        let mut known = Plans::default();
+        run_episode(
+            &mut Tiny::new(FACTORS, VALUES, world),
+            &human,
+            &mut KnownScore(&score),
+            &ec,
+            &mut known,
+        )
+        .unwrap();
+        assert!(known.plans.iter().all(|p| p.1 != "explored"));
+
+        let at = 3;
+        let mut agent = ExploresOnce {
+            score: &score,
+            at,
+            info: 0,
+            t: 0,
+        };
+        let mut seen = Plans::default();
+        run_episode(
+            &mut Tiny::new(FACTORS, VALUES, world),
+            &human,
+            &mut agent,
+            &ec,
+            &mut seen,
+        )
+        .unwrap();
+        // Nothing replans for exploration before it happens.
+        let before: Vec<_> = seen.plans.iter().filter(|p| p.0 <= at).collect();
+        assert!(before.iter().all(|p| p.1 != "explored"), "world {world}");
+        let explored: Vec<_> = seen.plans.iter().filter(|p| p.1 == "explored").collect();
+        let Some(next) = seen.plans.iter().find(|p| p.0 == at + 1) else {
+            assert!(explored.is_empty(), "world {world}");
+            continue;
+        };
+        if next.1 == "observation" {
+            // A violated determinization replans everything at that step anyway.
+            assert!(explored.is_empty(), "world {world}");
+            continue;
+        }
+        assert_eq!(
+            explored.len(),
+            1,
+            "world {world}: {:?}",
+            seen.plans.iter().map(|p| (p.0, p.1)).collect::<Vec<_>>()
+        );
+        let (t, _, belief, trajectory) = explored[0];
+        assert_eq!(*t, at + 1);
+        // From the human's belief the explored information left, not the plan's.
+        assert_eq!(belief, &seen.after[at], "world {world}");
+        // Over the rest of the τ the last plan predicted.
+        let last = seen.plans.iter().rfind(|p| p.0 <= at).unwrap();
+        let rest = &last.3[at + 1 - last.0..];
+        let n = rest.len().min(trajectory.len());
+        assert!(n > 0, "world {world}");
+        assert_eq!(&trajectory[..n], &rest[..n], "world {world}");
+        replanned += 1;
+    }
+    assert!(
+        replanned >= 5,
+        "only {replanned} of 20 worlds replanned after exploring"
     );
 }

@@ -96,13 +96,14 @@ fn batch_equals_one_by_one_to_the_bit() {
             true,
         ),
     ] {
-        let score = trained(
-            spec,
-            LearnedScoreConfig {
-                learn_null,
-                ..Default::default()
-            },
-        );
+        let config = LearnedScoreConfig {
+            learn_null,
+            ..Default::default()
+        };
+        // Two copies of one network: each has its own identity in the prediction cache, so
+        // the one-by-one scores are computed afresh, not served from the batch's.
+        let batched = trained(spec, config);
+        let single = trained(spec, config);
         let steps = random_steps(3, 40, 4, 4);
         let before = &steps[0].0;
         let mut afters = Vec::new();
@@ -111,15 +112,25 @@ fn batch_equals_one_by_one_to_the_bit() {
             afters.extend_from_slice(a.as_flat());
             given.push(i % 3 != 0);
         }
+        let mut row = vec![0.0; spec.width()];
         for prev in [false, true] {
+            let one_by_one: Vec<f64> = steps
+                .iter()
+                .enumerate()
+                .map(|(i, (_, a))| single.score(&input(before, a, given[i], prev)))
+                .collect();
             let mut out = vec![f64::NAN; steps.len()];
-            score.score_batch(before.as_flat(), &afters, &given, prev, &mut out);
+            batched.score_batch(before.as_flat(), &afters, &given, prev, &mut out);
             for (i, (_, a)) in steps.iter().enumerate() {
-                assert_eq!(
-                    out[i],
-                    score.score(&input(before, a, given[i], prev)),
-                    "row {i}"
-                );
+                assert_eq!(out[i].to_bits(), one_by_one[i].to_bits(), "row {i}");
+                // And both are the network's own prediction, uncached.
+                if given[i] || learn_null {
+                    spec.write(before.as_flat(), a.as_flat(), given[i], prev, &mut row);
+                    let direct = single.mlp().predict(&row);
+                    assert_eq!(one_by_one[i].to_bits(), direct.to_bits(), "row {i}");
+                } else {
+                    assert_eq!(one_by_one[i], config.null_score, "row {i}");
+                }
             }
         }
     }
