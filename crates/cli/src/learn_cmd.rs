@@ -179,8 +179,11 @@ fn run_trial_in<D: Domain>(
         belief_len,
         agent_config,
     } = agent_shape(&make(trial_seed(seed, 1, 0))?, lc)?;
-    let mut agent =
-        LearningAgent::new(belief_len, &agent_config, trial_seed(seed, 2, 0)).map_err(bad_input)?;
+    let agent_seed = trial_seed(seed, 2, 0);
+    let mut agent = LearningAgent::new(belief_len, &agent_config, agent_seed).map_err(bad_input)?;
+    // The human the agent hears: s̃ = R_H + noise; the agent never sees R_H.
+    let mut heard =
+        NoisyHuman::new(lc.noise_sigma, human_noise_seed(agent_seed)).map_err(bad_input)?;
     let config = EpisodeConfig {
         step_cap: exp.step_cap,
         mode: exp.mode,
@@ -220,8 +223,15 @@ fn run_trial_in<D: Domain>(
             &human_row.human,
             &exp.log,
         );
-        let learned = run_episode(&mut domain, &human, &mut agent, &config, &mut recorder)
-            .with_context(|| format!("trial {trial}, episode {episode} (world seed {world})"))?;
+        let learned = run_episode_reported(
+            &mut domain,
+            &human,
+            &mut heard,
+            &mut agent,
+            &config,
+            &mut recorder,
+        )
+        .with_context(|| format!("trial {trial}, episode {episode} (world seed {world})"))?;
         if agent.diverged() {
             // Its loss and predictions are NaN from here: the trial's results would mean
             // nothing, and its log would break the schema.

@@ -151,6 +151,8 @@ pub struct LearnConfig {
     pub episodes: usize,
     /// The agent's settings.
     pub agent: AgentConfig,
+    /// σ of the simulated human's score noise.
+    pub noise_sigma: f64,
     /// ε decay length, episodes.
     pub decay_episodes: f64,
     /// Preference changes, sorted by episode.
@@ -382,7 +384,6 @@ impl LearnConfig {
             agent: AgentConfig {
                 mlp,
                 epsilon,
-                noise_sigma: raw.noise_sigma,
                 target_scale: raw.target_scale,
                 given_bit: raw.given_bit,
                 history: raw.history,
@@ -392,6 +393,7 @@ impl LearnConfig {
                 fold_values: raw.fold_factors.then_some(0),
                 ..AgentConfig::default()
             },
+            noise_sigma: raw.noise_sigma,
             decay_episodes: e.decay_episodes,
             changes,
         })

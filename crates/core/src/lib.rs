@@ -63,6 +63,9 @@ pub mod prelude {
     pub use crate::info::{InfoSpace, Information};
     pub use crate::observer::{EpisodeSummary, NoObserver, Observer};
     pub use crate::planner::{InfoPlan, InfoPlanner, PlanMode, PlanProblem};
-    pub use crate::runner::{EpisodeConfig, Human, InfoAgent, KnownScore, run_episode};
+    pub use crate::runner::{
+        EpisodeConfig, ExactReport, Human, InfoAgent, KnownScore, ScoreReport, run_episode,
+        run_episode_reported,
+    };
     pub use crate::score::{EntropyScore, GainFn, Score, ScoreInput, ScoreParams};
 }

@@ -59,9 +59,9 @@ pub trait InfoAgent {
         }
     }
 
-    /// Called after every step with the step and the human's true score; a learning agent
-    /// receives s̃ here, stores it and trains.
-    fn feedback(&mut self, _t: usize, _step: &ScoreInput<'_>, _true_score: f64) -> Feedback {
+    /// Called after every step with the step and the score the human reported (s̃, from
+    /// the episode's [`ScoreReport`]); a learning agent stores it and trains.
+    fn feedback(&mut self, _t: usize, _step: &ScoreInput<'_>, _heard: f64) -> Feedback {
         Feedback::default()
     }
 }
@@ -107,14 +107,45 @@ impl Default for EpisodeConfig {
     }
 }
 
+/// How the human's score of a step reaches the agent: Algorithm 3's s̃. The agent hears
+/// only this report ([`InfoAgent::feedback`]), never R_H itself.
+pub trait ScoreReport {
+    /// The score the agent hears for a step whose true score is `true_score`.
+    fn report(&mut self, true_score: f64) -> f64;
+}
+
+/// A human who reports R_H itself, without noise.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ExactReport;
+
+impl ScoreReport for ExactReport {
+    fn report(&mut self, true_score: f64) -> f64 {
+        true_score
+    }
+}
+
 /// Runs one episode: the agent acts by determinize-and-replan, gives information by the
-/// information plan (or its agent's exploration), and the simulated human updates and scores.
+/// information plan (or its agent's exploration), and the simulated human updates and scores,
+/// reporting its score exactly ([`ExactReport`]; see [`run_episode_reported`]).
 ///
 /// Timing: information at step t is chosen after the action of step t and its observation,
 /// with the marginal under the agent's updated belief (Figure 2: detect, then tell).
 pub fn run_episode<D: Domain>(
     domain: &mut D,
     human: &Human<'_>,
+    agent: &mut dyn InfoAgent,
+    config: &EpisodeConfig,
+    observer: &mut dyn Observer,
+) -> Result<EpisodeSummary> {
+    run_episode_reported(domain, human, &mut ExactReport, agent, config, observer)
+}
+
+/// [`run_episode`] with the human reporting each step's score through `report` (a noisy
+/// human for Algorithm 3): the agent's feedback gets the report, the observers both.
+pub fn run_episode_reported<D: Domain>(
+    domain: &mut D,
+    human: &Human<'_>,
+    report: &mut dyn ScoreReport,
     agent: &mut dyn InfoAgent,
     config: &EpisodeConfig,
     observer: &mut dyn Observer,
@@ -258,7 +289,7 @@ pub fn run_episode<D: Domain>(
             previous_given,
         };
         let score = human.score.score(&input);
-        let feedback = agent.feedback(t, &input, score);
+        let feedback = agent.feedback(t, &input, report.report(score));
         let gain = true_entropy.map(|e| e.entropy_flat(input.before) - e.entropy_flat(input.after));
         let action_text = action.to_string();
         observer.step(&StepRecord {

@@ -1,7 +1,9 @@
 //! The learning agent of Algorithm 3 (§5.2) as core's [`InfoAgent`]: the runner acts and
 //! plans, this agent picks the information ε-greedily, hears the simulated human's noisy
-//! score s̃ = R_H + N(0, σ²), stores `(B_H, B_H', s̃)` and takes a minibatch step every
-//! timestep (lines 7–11). The runner replans at each episode start and on every violated
+//! score s̃ = R_H + N(0, σ²) (a [`NoisyHuman`](crate::train::NoisyHuman) the runner holds,
+//! [`run_episode_reported`](infogive_core::runner::run_episode_reported): the agent never
+//! sees R_H), stores `(B_H, B_H', s̃)` and takes a minibatch step every timestep (lines
+//! 7–11). The runner replans at each episode start and on every violated
 //! determinization with whatever [`InfoAgent::planning_score`] returns then: the current
 //! network.
 //!
@@ -23,16 +25,17 @@
 //! "information given on the previous step" in its nodes (Figure 3 right).
 //!
 //! # Determinism
-//! Every random draw (initial weights, minibatches, ε-greedy, the human's noise) comes
-//! from a ChaCha8 stream seeded from [`LearningAgent::new`]'s seed, so one seed gives one
-//! run, whatever the thread count.
+//! Every random draw of the agent (initial weights, minibatches, ε-greedy) comes from a
+//! ChaCha8 stream seeded from [`LearningAgent::new`]'s seed, and the simulated human's
+//! noise from [`human_noise_seed`] of the same seed, so one seed gives one run, whatever the
+//! thread count.
 
 use crate::cache::{PredictionCache, next_network_id};
 use crate::error::{LearnError, Result};
 use crate::features::FeatureSpec;
 use crate::learned_score::{LearnedScore, LearnedScoreConfig};
 use crate::mlp::{Mlp, MlpConfig, Scratch};
-use crate::train::{DEFAULT_NOISE_SIGMA, Dataset, EpsilonSchedule, MinibatchSampler, NoisyHuman};
+use crate::train::{Dataset, EpsilonSchedule, MinibatchSampler};
 use infogive_core::info::InfoSpace;
 use infogive_core::observer::TrainRecord;
 use infogive_core::runner::{Choice, Feedback, InfoAgent};
@@ -48,8 +51,6 @@ pub struct AgentConfig {
     pub mlp: MlpConfig,
     /// The ε schedule (1 → 1e−2 over 20 episodes by default, the paper's).
     pub epsilon: EpsilonSchedule,
-    /// σ of the human's score noise (default [`DEFAULT_NOISE_SIGMA`]).
-    pub noise_sigma: f64,
     /// Targets are divided by this before training, predictions multiplied (> 0, default 1).
     pub target_scale: f64,
     /// Give the network the `given` bit (default false).
@@ -72,7 +73,6 @@ impl Default for AgentConfig {
         Self {
             mlp: MlpConfig::default(),
             epsilon: EpsilonSchedule::default(),
-            noise_sigma: DEFAULT_NOISE_SIGMA,
             target_scale: 1.0,
             given_bit: false,
             history: false,
@@ -355,6 +355,12 @@ impl Score for AgentScore {
     }
 }
 
+/// The seed of the simulated human's noise in a trial whose agent is seeded with
+/// `agent_seed`: the fourth stream of that seed (the agent's own are the first three).
+pub fn human_noise_seed(agent_seed: u64) -> u64 {
+    derive(agent_seed, 3)
+}
+
 /// SplitMix64 of `seed` and a stream index: independent seeds for the agent's RNGs.
 fn derive(seed: u64, stream: u64) -> u64 {
     let mut z = seed ^ stream.wrapping_mul(0x9E37_79B9_7F4A_7C15);
@@ -374,7 +380,6 @@ pub struct LearningAgent {
     sampler: MinibatchSampler,
     epsilon: EpsilonSchedule,
     explore_rng: ChaCha8Rng,
-    human: NoisyHuman,
     scale: f64,
     null_score: f64,
     learn_null: bool,
@@ -443,7 +448,6 @@ impl LearningAgent {
             entries: Vec::new(),
             epsilon: config.epsilon,
             explore_rng: ChaCha8Rng::seed_from_u64(derive(seed, 2)),
-            human: NoisyHuman::new(config.noise_sigma, derive(seed, 3))?,
             scale: config.target_scale,
             null_score: config.score.null_score,
             learn_null: config.score.learn_null,
@@ -575,8 +579,8 @@ impl InfoAgent for LearningAgent {
 
     /// Lines 8–11: hear s̃, store the step (null steps only when null is learned), then
     /// `train_steps` minibatch steps.
-    fn feedback(&mut self, t: usize, step: &ScoreInput<'_>, true_score: f64) -> Feedback {
-        let noisy = self.human.noisy(true_score);
+    fn feedback(&mut self, t: usize, step: &ScoreInput<'_>, heard: f64) -> Feedback {
+        let noisy = heard;
         let predicted = self.predict(step);
         // A target that is not a finite number would turn every parameter into NaN.
         if (step.given || self.learn_null) && (noisy / self.scale).is_finite() {

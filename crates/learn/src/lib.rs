@@ -67,7 +67,7 @@ pub use error::{LearnError, Result};
 /// The names most users need.
 pub mod prelude {
     pub use crate::activation::Activation;
-    pub use crate::agent::{AgentConfig, LearningAgent};
+    pub use crate::agent::{AgentConfig, LearningAgent, human_noise_seed};
     pub use crate::error::{LearnError, Result};
     pub use crate::features::FeatureSpec;
     pub use crate::learned_score::{LearnedScore, LearnedScoreConfig};

@@ -304,6 +304,13 @@ impl NoisyHuman {
     }
 }
 
+/// The human of Algorithm 3 reports s̃ = R_H + noise to the agent.
+impl infogive_core::runner::ScoreReport for NoisyHuman {
+    fn report(&mut self, true_score: f64) -> f64 {
+        self.noisy(true_score)
+    }
+}
+
 /// Lines 8–11 of Algorithm 3 in one place: record transitions with their noisy scores,
 /// take MSE steps on sampled batches, and hand the planner a snapshot of the score.
 #[derive(Debug, Clone)]

@@ -122,6 +122,8 @@ impl Domain for Tiny {
 }
 
 const FACTORS: usize = 8;
+/// σ of the simulated human's score noise.
+const NOISE_SIGMA: f64 = 0.5;
 const VALUES: usize = 4;
 
 fn truth(repeat_penalty: f64) -> EntropyScore {
@@ -144,7 +146,6 @@ fn config(history: bool) -> AgentConfig {
             ..MlpConfig::default()
         },
         epsilon: EpsilonSchedule::new(1.0, 0.01, 8.0).unwrap(),
-        noise_sigma: 0.5,
         target_scale: 5.0,
         history,
         train_steps: 5,
@@ -177,14 +178,16 @@ fn run(episodes: usize, seed: u64, penalty: f64) -> (Vec<(f64, f64)>, LearningAg
         ..EpisodeConfig::default()
     };
     let mut agent = LearningAgent::new(FACTORS * VALUES, &config(penalty > 0.0), seed).unwrap();
+    let mut heard = NoisyHuman::new(NOISE_SIGMA, human_noise_seed(seed)).unwrap();
     let mut out = Vec::new();
     for e in 0..episodes {
         let world = seed * 1000 + e as u64;
         let mut trains = Trains::default();
         let gradient_steps_before = agent.gradient_steps();
-        let learned = run_episode(
+        let learned = run_episode_reported(
             &mut Tiny::new(FACTORS, VALUES, world),
             &human,
+            &mut heard,
             &mut agent,
             &ec,
             &mut trains,

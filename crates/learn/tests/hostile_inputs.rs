@@ -90,7 +90,6 @@ fn scores_that_are_not_finite_are_not_learned() {
     };
     let c = AgentConfig {
         mlp: small.clone(),
-        noise_sigma: 0.0,
         ..AgentConfig::default()
     };
     let mut agent = LearningAgent::new(4, &c, 1).unwrap();
