@@ -1,12 +1,14 @@
 //! Input a user of the domains may hand them directly, which once panicked later or grew
 //! without bound: a move to a pose the scene lacks, a NaN point in a cone, a type index at
-//! the top of its range, a zero drop height, and an endless stream of Detects.
+//! the top of its range, a zero drop height, an object gap too wide for the table tops, and
+//! an endless stream of Detects.
 
 use infogive_core::domain::Domain;
 use infogive_sim::gridworld::{GridAction, GridConfig, GridDomain};
 use infogive_sim::zones::belief::{MAX_EVIDENCE_DEPTH_BYTES, MAX_EVIDENCE_RECORDS};
 use infogive_sim::zones::{
-    DepthImage, DetectObservation, ZonesAction, ZonesConfig, ZonesDomain, ZonesObservation,
+    DepthImage, DetectObservation, Placement, Scene, ZonesAction, ZonesConfig, ZonesDomain,
+    ZonesError, ZonesObservation, ZonesWorld,
 };
 use std::sync::Arc;
 
@@ -70,6 +72,44 @@ fn a_zero_drop_height_is_out_of_range_rather_than_a_placement_that_always_fails(
         ..ZonesConfig::default()
     };
     assert!(ZonesDomain::new(least, 3).is_ok());
+}
+
+/// With the defaults' 0.4 m table depth and 0.025 m half size, a gap of 0.2 m leaves
+/// placement no room (0.2 − √2·0.025 − 0.2 < 0): once it passed validation and panicked
+/// sampling an empty range.
+#[test]
+fn an_object_gap_too_wide_for_the_table_tops_is_a_config_error_not_a_panic() {
+    let wide = ZonesConfig {
+        object_gap_m: 0.2,
+        ..ZonesConfig::default()
+    };
+    let err = wide.validate().unwrap_err();
+    assert!(matches!(err, ZonesError::CubeDoesNotFit { .. }), "{err:?}");
+    let text = err.to_string();
+    for key in [
+        "zones.object_gap_m = 0.2",
+        "zones.object_half_size_m = 0.025",
+        "zones.table_width_m",
+        "zones.table_depth_m",
+        "< min(zones.table_width_m, zones.table_depth_m) = 0.4",
+    ] {
+        assert!(text.contains(key), "{key} missing from: {text}");
+    }
+    assert!(ZonesDomain::new(wide.clone(), 0).is_err());
+    assert!(Scene::new(&wide).is_err());
+    // The world builder checks the config itself, whatever scene it is handed.
+    let scene = Scene::new(&ZonesConfig::default()).unwrap();
+    assert!(ZonesWorld::build(&wide, &scene, Placement::Random, 0).is_err());
+    // Just inside the bound (0.2 − √2·0.025 = 0.1646) placement has room and succeeds.
+    let narrow = ZonesConfig {
+        object_gap_m: 0.16,
+        n_objects: 3,
+        ..ZonesConfig::default()
+    };
+    narrow.validate().unwrap();
+    for seed in 0..5 {
+        ZonesDomain::new(narrow.clone(), seed).unwrap();
+    }
 }
 
 #[test]

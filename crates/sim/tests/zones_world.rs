@@ -168,8 +168,8 @@ fn validate_names_the_field_and_range() {
     };
     assert!(matches!(
         bad.validate(),
-        Err(ZonesError::Config {
-            field: "object_half_size_m",
+        Err(ZonesError::CubeDoesNotFit {
+            half_size_m: 0.15,
             ..
         })
     ));

@@ -22,6 +22,26 @@ pub enum ZonesError {
         /// The allowed range, in words.
         allowed: String,
     },
+    /// A cube with its gap on each side does not fit on a table top: random placement
+    /// would have no room to draw a centre from.
+    #[error(
+        "zones.object_half_size_m = {half_size_m} and zones.object_gap_m = {gap_m} do not fit on \
+         a table top: placement keeps a cube's centre √2·object_half_size_m + object_gap_m inside \
+         every edge, so allowed: 2·(√2·object_half_size_m + object_gap_m) < \
+         min(zones.table_width_m, zones.table_depth_m) = {smallest_m}, found {footprint:.4}; {hint}",
+        footprint = .footprint_m,
+        hint = fit_hint(*.half_size_m, *.smallest_m)
+    )]
+    CubeDoesNotFit {
+        /// `object_half_size_m`.
+        half_size_m: f64,
+        /// `object_gap_m`.
+        gap_m: f64,
+        /// 2·(√2·half + gap), metres.
+        footprint_m: f64,
+        /// The smaller side of a table top, metres.
+        smallest_m: f64,
+    },
     /// The candidate poses leave part of a table top outside every cone.
     #[error(
         "[zones]: the {cone} cone of the candidate poses does not cover the table top \
@@ -88,10 +108,12 @@ pub struct ZonesConfig {
     pub table_gap_m: f64,
     /// Smallest distance from the robot to a table centre, metres (default 1.0). Allowed 0..=50.
     pub min_ring_radius_m: f64,
-    /// Half the edge of the cube objects, metres (default 0.025). Allowed 0.005..=0.2, and the
-    /// cubes must fit on the table top.
+    /// Half the edge of the cube objects, metres (default 0.025). Allowed 0.005..=0.2, and a
+    /// cube with its gap must fit on a table top: 2·(√2·`object_half_size_m` +
+    /// `object_gap_m`) < min(`table_width_m`, `table_depth_m`).
     pub object_half_size_m: f64,
-    /// Smallest clearance between objects at placement, metres (default 0.01). Allowed 0..=1.
+    /// Smallest clearance between objects at placement, and between an object and the edge
+    /// of its table top, metres (default 0.01). Allowed 0..=1, and the fit above.
     pub object_gap_m: f64,
     /// Height above the table top the objects are dropped from, metres (default 0.005). Allowed 0..=0.5.
     pub drop_height_m: f64,
@@ -351,20 +373,43 @@ impl ZonesConfig {
             O(0.0),
             C(10.0),
         )?;
-        // A cube of any yaw, with its clearance, must fit on the table top.
-        let footprint =
-            2.0 * (self.object_half_size_m * std::f64::consts::SQRT_2) + self.object_gap_m;
+        // Placement draws centres from the table top inset by `placement_inset_m` on every
+        // side; that region must not be empty.
+        let footprint = 2.0 * self.placement_inset_m();
         let smallest = self.table_width_m.min(self.table_depth_m);
         if footprint >= smallest {
-            return Err(ZonesError::Config {
-                field: "object_half_size_m",
-                found: self.object_half_size_m.to_string(),
-                allowed: format!(
-                    "a cube of any yaw plus object_gap_m must fit on the table top: \
-                     2·√2·half + gap < min(table_width_m, table_depth_m) = {smallest}"
-                ),
+            return Err(ZonesError::CubeDoesNotFit {
+                half_size_m: self.object_half_size_m,
+                gap_m: self.object_gap_m,
+                footprint_m: footprint,
+                smallest_m: smallest,
             });
         }
         Ok(())
+    }
+
+    /// How far inside each edge of a table top random placement keeps an object's centre,
+    /// metres: half the cube's diagonal (a cube of any yaw fits) plus `object_gap_m`.
+    pub fn placement_inset_m(&self) -> f64 {
+        self.object_half_size_m * std::f64::consts::SQRT_2 + self.object_gap_m
+    }
+}
+
+/// What would fit, for [`ZonesError::CubeDoesNotFit`]'s message: the largest gap with this
+/// half size, or, when the cube alone does not fit, the largest half size. Bounds are rounded
+/// down, so that a value below the printed one is accepted.
+fn fit_hint(half_size_m: f64, smallest_m: f64) -> String {
+    let round_down = |x: f64| (x * 1e4).floor() / 1e4;
+    let largest_gap_m = smallest_m / 2.0 - half_size_m * std::f64::consts::SQRT_2;
+    if largest_gap_m > 0.0 {
+        format!(
+            "with this half size, object_gap_m < {}",
+            round_down(largest_gap_m)
+        )
+    } else {
+        format!(
+            "the cube alone does not fit: object_half_size_m < {} even with object_gap_m = 0",
+            round_down(smallest_m / (2.0 * std::f64::consts::SQRT_2))
+        )
     }
 }

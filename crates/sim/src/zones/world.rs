@@ -143,11 +143,12 @@ impl ZonesWorld {
             (h + cfg.object_gap_m) as f32,
             h as f32,
         ));
-        // Any yaw fits when the centre is inset by the half diagonal plus the gap.
-        let inset = h * std::f64::consts::SQRT_2 + cfg.object_gap_m;
+        // From the validated config, not the scene, so that `validate`'s fit check is what
+        // keeps these ranges non-empty (for a scene of `cfg` the values are the same).
+        let inset = cfg.placement_inset_m();
         let (su, sv) = (
-            scene.tables[0].half_width_m - inset,
-            scene.tables[0].half_depth_m - inset,
+            cfg.table_width_m / 2.0 - inset,
+            cfg.table_depth_m / 2.0 - inset,
         );
         let free = |physics: &PhysicsWorld, pose: Pose| {
             physics
