@@ -188,6 +188,49 @@ fn a_cone_too_narrow_to_cover_the_tables_is_rejected() {
     );
 }
 
+/// Home looks along +x, at table 0 only: its cones cover parts of table 0 that no table
+/// pose covers on the other tables, so checking table 0 alone let this config through
+/// (tables 1–4 each had 22 of their 242 sample points, view and reach, uncovered).
+#[test]
+fn coverage_is_checked_on_every_table_not_only_the_one_home_looks_at() {
+    let wide_tables = ZonesConfig {
+        table_width_m: 2.0,
+        poses_tangential: 2,
+        poses_radial: 1,
+        view_half_angle_deg: 35.0,
+        view_range_m: 3.0,
+        reach_half_angle_deg: 35.0,
+        reach_range_m: 3.0,
+        ..ZonesConfig::default()
+    };
+    wide_tables.validate().unwrap();
+    let e = Scene::new(&wide_tables).err().unwrap();
+    assert!(
+        matches!(e, ZonesError::Coverage { table, .. } if table > 0),
+        "{e}"
+    );
+    assert!(ZonesDomain::new(wide_tables, 0).is_err());
+}
+
+/// The configs the experiments and tests use all pass the coverage check: the defaults with
+/// 2 to 32 zones and 1 to 64 objects (experiments/*.toml set only `n_zones` and
+/// `n_objects` in `[zones]`), and the wider cones of the sensing tests.
+#[test]
+fn the_default_geometry_covers_every_table() {
+    for n_zones in 2..=32 {
+        Scene::new(&cfg(n_zones, 5)).unwrap();
+    }
+    for n_objects in [1, 3, 5, 10, 64] {
+        Scene::new(&cfg(5, n_objects)).unwrap();
+    }
+    Scene::new(&ZonesConfig {
+        view_half_angle_deg: 30.0,
+        reach_half_angle_deg: 20.0,
+        ..ZonesConfig::default()
+    })
+    .unwrap();
+}
+
 #[test]
 fn explicit_positions_are_checked() {
     let c = cfg(5, 2);

@@ -44,13 +44,16 @@ pub enum ZonesError {
     },
     /// The candidate poses leave part of a table top outside every cone.
     #[error(
-        "[zones]: the {cone} cone of the candidate poses does not cover the table top \
-         (point {point_m:?} of table 1 is outside every pose's cone); widen \
-         zones.{cone}_half_angle_deg or zones.{cone}_range_m, or raise zones.poses_tangential / zones.poses_radial"
+        "[zones]: the {cone} cone of the candidate poses does not cover the table tops \
+         (point {point_m:?} of table {zone} is outside every pose's cone); widen \
+         zones.{cone}_half_angle_deg or zones.{cone}_range_m, or raise zones.poses_tangential / zones.poses_radial",
+        zone = .table + 1
     )]
     Coverage {
         /// `view` or `reach`.
         cone: &'static str,
+        /// The table (0-based; the message counts from 1, as the zone labels do).
+        table: usize,
         /// A table-top point (object centre height) no pose covers.
         point_m: [f64; 3],
     },

@@ -386,26 +386,35 @@ impl Scene {
         &self.table_view_poses[table]
     }
 
-    /// Every table point (object centre height) on an 11 × 11 grid over table 0's support
-    /// region must lie in some pose's view cone and some pose's reach cone. The tables and
-    /// their poses are identical up to a rotation about z, so table 0 stands for all.
+    /// Every table point (object centre height) on an 11 × 11 grid over each table's support
+    /// region must lie in some pose's view cone and some pose's reach cone. Every table is
+    /// checked: the table poses are the same on each table up to a rotation about z, but
+    /// home looks along +x, so it can cover parts of table 0 that no pose covers elsewhere.
     fn check_coverage(&self) -> Result<(), ZonesError> {
-        let t = &self.tables[0];
         let k = 10;
-        for i in 0..=k {
-            for j in 0..=k {
-                let u =
-                    -self.support_half_m[0] + 2.0 * self.support_half_m[0] * i as f64 / k as f64;
-                let v =
-                    -self.support_half_m[1] + 2.0 * self.support_half_m[1] * j as f64 / k as f64;
-                let (x, y) = t.to_world(u, v);
-                let p = [x, y, self.object_center_z_m];
-                for (cone, name) in [(&self.view, "view"), (&self.reach, "reach")] {
-                    if !self.poses.iter().any(|pose| cone.contains(pose, p)) {
-                        return Err(ZonesError::Coverage {
-                            cone: name,
-                            point_m: p,
+        for (table, frame) in self.frames.iter().enumerate() {
+            for i in 0..=k {
+                for j in 0..=k {
+                    let u = -self.support_half_m[0]
+                        + 2.0 * self.support_half_m[0] * i as f64 / k as f64;
+                    let v = -self.support_half_m[1]
+                        + 2.0 * self.support_half_m[1] * j as f64 / k as f64;
+                    let (x, y) = frame.to_world(u, v);
+                    let p = [x, y, self.object_center_z_m];
+                    for (reach, cone, name) in
+                        [(false, &self.view, "view"), (true, &self.reach, "reach")]
+                    {
+                        let covered = self.poses.iter().enumerate().any(|(pose_index, pose)| {
+                            self.cone_may_reach_table(reach, pose_index, table)
+                                && cone.contains(pose, p)
                         });
+                        if !covered {
+                            return Err(ZonesError::Coverage {
+                                cone: name,
+                                table,
+                                point_m: p,
+                            });
+                        }
                     }
                 }
             }
