@@ -231,6 +231,65 @@ fn the_default_geometry_covers_every_table() {
     .unwrap();
 }
 
+/// Cubes dropped from 0.5 m with a limit of 10 steps (1/6 s) are still falling: building
+/// that world is an error naming both keys, not a world frozen in mid-air.
+#[test]
+fn objects_not_at_rest_within_the_step_limit_are_an_error() {
+    let short = ZonesConfig {
+        settle_step_limit: 10,
+        drop_height_m: 0.5,
+        ..ZonesConfig::default()
+    };
+    short.validate().unwrap();
+    let scene = Scene::new(&short).unwrap();
+    let e = ZonesWorld::build(&short, &scene, Placement::Random, 0)
+        .err()
+        .unwrap();
+    assert!(
+        matches!(e, ZonesError::NotAtRest { steps: 10, .. }),
+        "{e:?}"
+    );
+    let text = e.to_string();
+    for key in [
+        "zones.settle_step_limit = 10",
+        "zones.drop_height_m",
+        "did not come to rest within",
+    ] {
+        assert!(text.contains(key), "{key} missing from: {text}");
+    }
+    assert!(ZonesDomain::new(short.clone(), 0).is_err());
+    // The same drop with the default limit settles.
+    let enough = ZonesConfig {
+        settle_step_limit: ZonesConfig::default().settle_step_limit,
+        ..short
+    };
+    let world = ZonesWorld::build(&enough, &scene, Placement::Random, 0).unwrap();
+    assert!(world.settle_report().at_rest);
+}
+
+/// The default config settles well within its step limit for every seed tried (seeds 0..300
+/// and 300 spread over the u64 range, as the runner's mixed trial seeds are), so the error
+/// above does not fire on the experiments' configs. 1,800 worlds take well under a second.
+#[test]
+fn default_worlds_settle_within_the_step_limit() {
+    let limit = ZonesConfig::default().settle_step_limit;
+    for (n, m) in [(5, 5), (5, 10), (10, 10)] {
+        let c = cfg(n, m);
+        let scene = Scene::new(&c).unwrap();
+        let (mut fewest, mut most) = (usize::MAX, 0);
+        let spread = (0..300u64).map(|i| i.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        for seed in (0..300u64).chain(spread) {
+            let world = ZonesWorld::build(&c, &scene, Placement::Random, seed)
+                .unwrap_or_else(|e| panic!("N={n} M={m} seed={seed}: {e}"));
+            let steps = world.settle_report().steps;
+            fewest = fewest.min(steps);
+            most = most.max(steps);
+        }
+        println!("N={n} M={m}: {fewest} to {most} settle steps, limit {limit}");
+        assert!(most <= limit / 10, "N={n} M={m}: {most} steps");
+    }
+}
+
 #[test]
 fn explicit_positions_are_checked() {
     let c = cfg(5, 2);

@@ -57,6 +57,23 @@ pub enum ZonesError {
         /// A table-top point (object centre height) no pose covers.
         point_m: [f64; 3],
     },
+    /// Settling hit `settle_step_limit` before every object came to rest.
+    #[error(
+        "settling: the objects did not come to rest within zones.settle_step_limit = {steps} \
+         steps (at rest: every object slower than zones.settle_speed_mps for \
+         zones.settle_quiet_steps steps in a row; at the last step the fastest moved at \
+         {max_speed:.4} m/s); raise zones.settle_step_limit (allowed 1..=100000) or lower \
+         zones.drop_height_m (= {drop_height_m}, allowed [0.001, 0.5])",
+        max_speed = .max_speed_mps
+    )]
+    NotAtRest {
+        /// Physics steps run: the limit.
+        steps: usize,
+        /// The largest linear speed of an object at the last step, m/s.
+        max_speed_mps: f64,
+        /// `drop_height_m`, metres.
+        drop_height_m: f64,
+    },
     /// Rejection sampling found no collision-free position for an object.
     #[error(
         "placement: no collision-free position for object {object} after {tries} tries; \
@@ -127,8 +144,8 @@ pub struct ZonesConfig {
     /// Settling ends after this many consecutive steps with every object at rest (default 5).
     /// Allowed 1..=1000.
     pub settle_quiet_steps: usize,
-    /// Settling ends after at most this many physics steps (1/60 s each) (default 300).
-    /// Allowed 1..=100000.
+    /// Settling ends after at most this many physics steps (1/60 s each) (default 300); objects
+    /// not at rest by then are an error ([`ZonesError::NotAtRest`]). Allowed 1..=100000.
     pub settle_step_limit: usize,
     /// Rejection-sampling tries per object (default 1000). Allowed 1..=1000000.
     pub placement_tries: usize,

@@ -20,7 +20,9 @@
 //! 3. Settling: the physics steps (1/60 s, gravity −9.81 m/s² along z) until every object's
 //!    linear speed has stayed below `settle_speed_mps` for `settle_quiet_steps` consecutive
 //!    steps, or `settle_step_limit` steps have run. Then every object's body is made
-//!    *fixed*: nothing moves again, and later queries cost no dynamics.
+//!    *fixed*: nothing moves again, and later queries cost no dynamics. A world whose objects
+//!    did not come to rest within the limit is an error ([`ZonesError::NotAtRest`]), not a
+//!    world with cubes frozen in mid-air.
 //!
 //! # Sensing and acting
 //! - `Detect` from the current pose sees object o when its centre is inside the view cone
@@ -62,7 +64,8 @@ pub enum Placement {
 pub struct SettleReport {
     /// Physics steps run.
     pub steps: usize,
-    /// True when every object came to rest before the step limit.
+    /// True when every object came to rest within the step limit; always true in a world
+    /// that [`ZonesWorld::build`] returned (otherwise it returns [`ZonesError::NotAtRest`]).
     pub at_rest: bool,
     /// The largest linear speed of an object at the last step, m/s.
     pub max_speed_mps: f64,
@@ -251,6 +254,13 @@ impl ZonesWorld {
             depth_pixels: cfg.depth_pixels,
         };
         world.settle(cfg);
+        if !world.settle.at_rest {
+            return Err(ZonesError::NotAtRest {
+                steps: world.settle.steps,
+                max_speed_mps: world.settle.max_speed_mps,
+                drop_height_m: cfg.drop_height_m,
+            });
+        }
         Ok(world)
     }
 
