@@ -2,7 +2,8 @@
 
 use infogive_core::domain::Domain;
 use infogive_sim::zones::{
-    Placement, ZonesAction, ZonesBelief, ZonesConfig, ZonesDomain, ZonesObservation,
+    DetectObservation, Placement, ZonesAction, ZonesBelief, ZonesConfig, ZonesDomain,
+    ZonesObservation,
 };
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -118,58 +119,167 @@ fn a_detection_localizes_its_object() {
     assert!(plan.len() <= 2, "{plan:?}");
 }
 
+/// Particle mass of object `o` on table `zone`.
+fn mass_on_zone(b: &ZonesBelief, o: usize, zone: usize) -> f64 {
+    let ps = b.particles(o);
+    (0..ps.xs.len())
+        .filter(|&i| usize::from(ps.zones[i]) == zone)
+        .map(|i| ps.weights[i])
+        .sum()
+}
+
+/// Particle mass of object `o` within `radius_m` of `p` (in x and y).
+fn mass_near(b: &ZonesBelief, o: usize, p: [f64; 3], radius_m: f64) -> f64 {
+    let ps = b.particles(o);
+    (0..ps.xs.len())
+        .filter(|&i| (ps.xs[i] - p[0]).powi(2) + (ps.ys[i] - p[1]).powi(2) <= radius_m.powi(2))
+        .map(|i| ps.weights[i])
+        .sum()
+}
+
+/// The weighted mean (x, y) of object `o`'s particles and their RMS distance from it.
+fn mean_and_spread(b: &ZonesBelief, o: usize) -> ([f64; 2], f64) {
+    let ps = b.particles(o);
+    let mut mean = [0.0, 0.0];
+    for i in 0..ps.xs.len() {
+        mean[0] += ps.weights[i] * ps.xs[i];
+        mean[1] += ps.weights[i] * ps.ys[i];
+    }
+    let variance: f64 = (0..ps.xs.len())
+        .map(|i| ps.weights[i] * ((ps.xs[i] - mean[0]).powi(2) + (ps.ys[i] - mean[1]).powi(2)))
+        .sum();
+    (mean, variance.sqrt())
+}
+
+/// The table the object's true centre rests on.
+fn true_zone(d: &ZonesDomain, o: usize) -> usize {
+    let p = d.world().object_position(o).unwrap();
+    d.scene().snap(p[0], p[1]).0
+}
+
+/// For 12 worlds, 300 random moves, each with a Detect (and a Recover every tenth): the
+/// filter neither loses an object nor collapses onto a point. Until an object is first seen
+/// its true table keeps at least 2% of its mass (the prior gives 20%; the lowest seen was
+/// 4.2%). From then on, until it is recovered, at least 90% lies within 5 cm of it (lowest
+/// seen 95.5%), and the cloud is not overconfident: its mean is within 4 spreads (RMS
+/// distance from the mean) of the truth (at most 2.12 seen). A filter with no jitter that
+/// resamples on every update collapses and fails the last; one without sensor resetting
+/// fails it from the first detection. (The ESS and distinct-position checks this replaces
+/// held by construction: every update leaves the ESS above `resample_ess_fraction · n` or
+/// resamples to uniform weights, and jitter spreads even a collapsed cloud over many 1 mm
+/// cells.)
 #[test]
-fn the_filter_stays_normalized_and_never_depletes() {
+fn the_filter_stays_normalized_and_never_loses_an_object() {
     let c = ZonesConfig {
         n_zones: 5,
         n_objects: 5,
         ..ZonesConfig::default()
     };
-    let n = c.particles_per_object;
-    let mut d = ZonesDomain::new(c, 11).unwrap();
-    let mut b = d.initial_belief();
-    let mut rng = ChaCha8Rng::seed_from_u64(5);
-    let n_poses = d.scene().n_poses();
-    for t in 0..300 {
-        let p = rng.random_range(0..n_poses);
-        b = step(&mut d, &b, ZonesAction::Move(p)).0;
-        b = step(&mut d, &b, ZonesAction::Detect).0;
-        // Now and then a recover attempt (mostly failures: more negative evidence).
-        if t % 10 == 9 {
-            b = step(&mut d, &b, ZonesAction::Recover).0;
+    let (mut undetected_checks, mut detected_checks) = (0, 0);
+    for seed in 0..12 {
+        let mut d = ZonesDomain::new(c.clone(), seed).unwrap();
+        let mut b = d.initial_belief();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let n_poses = d.scene().n_poses();
+        let mut seen = vec![false; c.n_objects];
+        for t in 0..300 {
+            let p = rng.random_range(0..n_poses);
+            b = step(&mut d, &b, ZonesAction::Move(p)).0;
+            let (after, obs) = step(&mut d, &b, ZonesAction::Detect);
+            b = after;
+            if let ZonesObservation::Detect(o) = &obs {
+                for s in &o.seen {
+                    seen[s.object] = true;
+                }
+            }
+            // Now and then a recover attempt (mostly failures: more negative evidence).
+            if t % 10 == 9 {
+                b = step(&mut d, &b, ZonesAction::Recover).0;
+            }
+            assert!(b.is_normalized(), "seed {seed}, step {t}");
+            for o in b.unrecovered().collect::<Vec<_>>() {
+                let ps = b.particles(o);
+                assert!(
+                    ps.xs
+                        .iter()
+                        .chain(ps.ys)
+                        .chain(ps.zs)
+                        .all(|x| x.is_finite())
+                );
+                let at = format!("seed {seed}, step {t}, object {o}");
+                if seen[o] {
+                    let truth = d.world().object_position(o).unwrap();
+                    let near = mass_near(&b, o, truth, 0.05);
+                    assert!(near >= 0.9, "{at}: {near} within 5 cm");
+                    let (mean, spread) = mean_and_spread(&b, o);
+                    let off = ((mean[0] - truth[0]).powi(2) + (mean[1] - truth[1]).powi(2)).sqrt();
+                    assert!(
+                        off <= 4.0 * spread,
+                        "{at}: the cloud is {off} m off with a spread of {spread} m"
+                    );
+                    detected_checks += 1;
+                } else {
+                    let on_table = mass_on_zone(&b, o, true_zone(&d, o));
+                    assert!(on_table >= 0.02, "{at}: {on_table} on its table");
+                    undetected_checks += 1;
+                }
+            }
+            let h = d.human_facing(&b);
+            for o in 0..h.num_factors() {
+                assert!((h.factor(o).iter().sum::<f64>() - 1.0).abs() < 1e-9);
+            }
         }
-        assert!(b.is_normalized(), "step {t}");
-        for o in b.unrecovered().collect::<Vec<_>>() {
-            let ps = b.particles(o);
-            assert!(
-                ps.xs
-                    .iter()
-                    .chain(ps.ys)
-                    .chain(ps.zs)
-                    .all(|x| x.is_finite())
-            );
-            let ess = ps.ess();
-            assert!(ess >= 0.25 * n as f64, "step {t}, object {o}: ESS {ess}");
-            // Not collapsed onto a few points: many distinct positions (1 mm grid).
-            let mut cells: Vec<(i64, i64)> = (0..n)
-                .map(|i| {
-                    (
-                        (ps.xs[i] * 1e3).round() as i64,
-                        (ps.ys[i] * 1e3).round() as i64,
-                    )
-                })
-                .collect();
-            cells.sort_unstable();
-            cells.dedup();
-            assert!(
-                cells.len() >= n / 5,
-                "step {t}, object {o}: {} distinct",
-                cells.len()
-            );
+    }
+    // Both kinds of check ran (339 and 9,780 times).
+    assert!(undetected_checks >= 100 && detected_checks >= 1000);
+}
+
+/// Depletion: a sensor that missed the object twice from every pose that sees it leaves
+/// the filter (which trusts its sensor: `false_negative_rate` 0.05) with almost no mass
+/// where the object is. The robot then looks from every other pose, 500 times at random:
+/// every place but the object's is seen empty far more often than its own, so the
+/// posterior comes back to the object's table. Only re-seeding can bring it back (the
+/// particles left there were resampled away): from step 400 on its table holds at least 90%
+/// of the mass, for 30 seeds (the slowest got there after 305 steps; with `reseed_fraction`
+/// and `inject_fraction` at 0, 24 of the 30 never did within 600).
+#[test]
+fn a_filter_misled_by_missed_detections_recovers_the_objects_table() {
+    let c = ZonesConfig {
+        n_objects: 1,
+        ..ZonesConfig::default()
+    };
+    let missed = ZonesObservation::Detect(DetectObservation {
+        seen: Vec::new(),
+        depth: None,
+    });
+    for seed in 0..30 {
+        let mut d = ZonesDomain::new(c.clone(), seed).unwrap();
+        let mut b = d.initial_belief();
+        let (seeing, blind): (Vec<usize>, Vec<usize>) = (0..d.scene().n_poses())
+            .partition(|&p| !d.world().visible_objects(d.scene(), p).is_empty());
+        let zone = true_zone(&d, 0);
+        for _ in 0..2 {
+            for &p in &seeing {
+                b = step(&mut d, &b, ZonesAction::Move(p)).0;
+                b = d.update(&b, &ZonesAction::Detect, &missed);
+            }
         }
-        let h = d.human_facing(&b);
-        for o in 0..h.num_factors() {
-            assert!((h.factor(o).iter().sum::<f64>() - 1.0).abs() < 1e-9);
+        let misled = mass_on_zone(&b, 0, zone);
+        assert!(misled < 0.2, "seed {seed}: the misses left {misled}");
+        let mut rng = ChaCha8Rng::seed_from_u64(seed + 1000);
+        for t in 0..500 {
+            let p = blind[rng.random_range(0..blind.len())];
+            b = step(&mut d, &b, ZonesAction::Move(p)).0;
+            let (after, obs) = step(&mut d, &b, ZonesAction::Detect);
+            assert!(matches!(&obs, ZonesObservation::Detect(o) if o.seen.is_empty()));
+            b = after;
+            if t >= 400 {
+                let on_table = mass_on_zone(&b, 0, zone);
+                assert!(
+                    on_table >= 0.9,
+                    "seed {seed}, step {t}: {on_table} on its table"
+                );
+            }
         }
     }
 }
