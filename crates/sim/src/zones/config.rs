@@ -135,7 +135,9 @@ pub struct ZonesConfig {
     /// Smallest clearance between objects at placement, and between an object and the edge
     /// of its table top, metres (default 0.01). Allowed 0..=1, and the fit above.
     pub object_gap_m: f64,
-    /// Height above the table top the objects are dropped from, metres (default 0.005). Allowed 0..=0.5.
+    /// Height above the table top the objects are dropped from, metres (default 0.005).
+    /// Allowed 0.001..=0.5: a cube dropped from 0 touches the table, which the placement
+    /// query counts as a collision.
     pub drop_height_m: f64,
     /// Friction coefficient of tables and objects (default 0.8). Allowed 0..=10.
     pub friction: f64,

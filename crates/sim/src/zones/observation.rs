@@ -114,8 +114,10 @@ impl DepthImage {
 pub struct DetectObservation {
     /// The objects seen, in object order.
     pub seen: Vec<Detection>,
-    /// The depth image; `None` in a predicted observation, meaning "the cone is empty
-    /// except for the predicted objects" (the maximum-likelihood determinization).
+    /// The depth image; `None` in a predicted observation (the maximum-likelihood
+    /// determinization: the cone holds the predicted objects and nothing else). Without an
+    /// image the filter ignores occlusion: every particle inside the cone of an object not
+    /// seen is down-weighted, whatever stands in front of it.
     pub depth: Option<Arc<DepthImage>>,
 }
 

@@ -14,8 +14,10 @@
 //!   hypothetical particle is approximated by the depth image of the observation: the
 //!   particle is occluded when the surface seen at its pixel is nearer than the particle's
 //!   near face, i.e. depth < distance − half size − `depth_tolerance_m` (a discretized ray
-//!   cast to the particle point). A predicted observation has no depth image: nothing but
-//!   the predicted objects occludes.
+//!   cast to the particle point). A predicted observation (the acting plan's determinization)
+//!   has no depth image, and then occlusion is ignored: every particle of an object it does
+//!   not predict seen that lies inside the cone and in range is down-weighted, even one
+//!   behind a table or a predicted object.
 //! - `Recover` success on object o: o's particles collapse onto the grasped position (it is
 //!   known to be gone from there; its zone stays known). Failure: negative evidence like a
 //!   detection that saw nothing, with the reach cone and no occlusion (the reach cone holds
