@@ -231,6 +231,72 @@ fn the_default_geometry_covers_every_table() {
     .unwrap();
 }
 
+/// `table_gap_m` sets the ring radius; the nearest points of neighbouring tables (their
+/// inner corners) are then `table_gap_m · cos(π/N)` apart for N ≥ 3, `table_gap_m` for
+/// N = 2, and farther when `min_ring_radius_m` sets a larger radius (docs/CONFIG.md).
+#[test]
+fn neighbouring_tables_are_gap_times_cos_pi_over_n_apart() {
+    let gap = ZonesConfig::default().table_gap_m;
+    for n_zones in [2, 3, 4, 5, 10, 32] {
+        let c = ZonesConfig {
+            min_ring_radius_m: 0.0,
+            ..cfg(n_zones, 1)
+        };
+        let scene = Scene::new(&c).unwrap();
+        let expected = if n_zones == 2 {
+            gap
+        } else {
+            gap * (std::f64::consts::PI / n_zones as f64).cos()
+        };
+        let nearest = nearest_edge_distance(&scene.tables[0], &scene.tables[1]);
+        assert!(
+            (nearest - expected).abs() < 1e-9,
+            "N={n_zones}: {nearest} vs {expected}"
+        );
+        if n_zones > 2 {
+            // The nearest points are the inner corners: counter-clockwise of table 0 and
+            // clockwise of table 1.
+            let [a, b] = [
+                scene.tables[0].corners_m()[1],
+                scene.tables[1].corners_m()[0],
+            ];
+            let corners = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+            assert!((corners - expected).abs() < 1e-9, "N={n_zones}: {corners}");
+        }
+    }
+    // With the defaults the minimum radius binds for N = 5 (R = 1 m): 0.455 m apart.
+    let scene = Scene::new(&cfg(5, 1)).unwrap();
+    let nearest = nearest_edge_distance(&scene.tables[0], &scene.tables[1]);
+    assert!(nearest > gap && (nearest - 0.455).abs() < 1e-3, "{nearest}");
+}
+
+/// The smallest distance between the outlines of two table tops (which do not overlap).
+fn nearest_edge_distance(a: &infogive_sim::zones::Table, b: &infogive_sim::zones::Table) -> f64 {
+    fn point_to_segment(p: [f64; 3], s0: [f64; 3], s1: [f64; 3]) -> f64 {
+        let (dx, dy) = (s1[0] - s0[0], s1[1] - s0[1]);
+        let t = (((p[0] - s0[0]) * dx + (p[1] - s0[1]) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
+        ((p[0] - s0[0] - t * dx).powi(2) + (p[1] - s0[1] - t * dy).powi(2)).sqrt()
+    }
+    let (ca, cb) = (a.corners_m(), b.corners_m());
+    let mut nearest = f64::INFINITY;
+    for i in 0..4 {
+        for j in 0..4 {
+            let (a0, a1) = (ca[i], ca[(i + 1) % 4]);
+            let (b0, b1) = (cb[j], cb[(j + 1) % 4]);
+            // Two segments that do not cross are nearest at an endpoint of one of them.
+            for d in [
+                point_to_segment(a0, b0, b1),
+                point_to_segment(a1, b0, b1),
+                point_to_segment(b0, a0, a1),
+                point_to_segment(b1, a0, a1),
+            ] {
+                nearest = nearest.min(d);
+            }
+        }
+    }
+    nearest
+}
+
 /// Cubes dropped from 0.5 m with a limit of 10 steps (1/6 s) are still falling: building
 /// that world is an error naming both keys, not a world frozen in mid-air.
 #[test]

@@ -123,8 +123,11 @@ pub struct ZonesConfig {
     pub table_height_m: f64,
     /// Thickness of the table top slab, metres (default 0.04). Allowed 0.005..=0.5.
     pub table_thickness_m: f64,
-    /// Smallest gap between adjacent tables, metres (default 0.3); sets the ring radius with
-    /// `min_ring_radius_m`. Allowed 0..=5.
+    /// Sets the ring radius with `min_ring_radius_m`, metres (default 0.3). It is not the
+    /// distance between adjacent tables: at the radius it sets, their inner corners are
+    /// `table_gap_m · cos(π/n_zones)` apart for n_zones ≥ 3, and `table_gap_m` for 2 (more
+    /// when `min_ring_radius_m` sets a larger radius; see [`crate::zones::scene`]).
+    /// Allowed 0..=5.
     pub table_gap_m: f64,
     /// Smallest distance from the robot to a table centre, metres (default 1.0). Allowed 0..=50.
     pub min_ring_radius_m: f64,

@@ -5,13 +5,16 @@
 //! Table k (zone `Z{k+1}`) sits at angle θ_k = 2πk/N on a ring of radius R around the robot's
 //! base at the origin. Its top is a `table_width_m` × `table_depth_m` rectangle at height
 //! `table_height_m`, the width running along the ring (tangential axis t = (−sin θ, cos θ)),
-//! the depth towards the robot (radial axis r = (cos θ, sin θ)). R is the smallest radius at
-//! which the inner corners of adjacent tables are `table_gap_m` apart in angle terms:
-//! R = max(`min_ring_radius_m`, depth/2 + (width/2 + gap/2) / tan(π/N)) (for N = 2 the
-//! tangent is infinite and R = `min_ring_radius_m`, at least depth/2 + gap/2).
+//! the depth towards the robot (radial axis r = (cos θ, sin θ)). With g = `table_gap_m`,
+//! R = max(`min_ring_radius_m`, depth/2 + (width/2 + g/2) / tan(π/N)) for N ≥ 3: the
+//! second term puts each inner corner g/2 · cos(π/N) from the bisector between neighbouring
+//! tables, so neighbours' inner corners (their nearest points) are g · cos(π/N) apart, not g
+//! (0.243 m for N = 5, 0.285 m for N = 10 with g = 0.3 m); more when `min_ring_radius_m`
+//! is the larger. For N = 2, R = max(`min_ring_radius_m`, depth/2 + g/2): the two tables
+//! face each other across the robot, their near edges at least g apart.
 //!
 //! With the defaults (0.6 m × 0.4 m tables, gap 0.3 m, minimum radius 1 m) R is 1.0 m for
-//! N = 5 and 1.585 m for N = 10.
+//! N = 5 (the minimum radius; neighbours 0.455 m apart) and 1.585 m for N = 10 (0.285 m).
 
 use crate::zones::ZonesError;
 use crate::zones::config::ZonesConfig;
