@@ -1,7 +1,7 @@
-//! `infogive fig2` and `infogive plan PROBLEM.json`.
+//! `infogive fig2`, `infogive plan PROBLEM.json`, and Figure 2 in the real gridworld.
 
 mod common;
-use common::cli;
+use common::{cli, read_mcap};
 use serde_json::{Value, json};
 
 #[test]
@@ -28,7 +28,8 @@ fn figure_2_does_not_send_not_at_t3_and_log_sends_at_least_as_often_as_square() 
         given("log") > given("square"),
         "log should transmit more often here"
     );
-    // The gain NotAt(T3, L) would have had from the uniform belief is about 0.03.
+    // The --json form runs too (the 0.03 gain NotAt(T3, L) would have had is checked in
+    // crates/core/tests/properties.rs).
     assert_eq!(cli(&["fig2", "--json"]), 0);
 }
 
@@ -327,4 +328,42 @@ fn scores_and_weights_too_large_for_a_finite_total_exit_2() {
     let text = serde_json::to_string(&plan).unwrap();
     let back: Value = serde_json::from_str(&text).unwrap();
     assert!(back["planned_score"].is_number(), "{text}");
+}
+
+/// docs/RESULTS.md's claim for Figure 2 in the real gridworld: over `experiments/fig2.toml`'s
+/// 20 trials per f, no trial transmits `NotAt(T3, ·)`, and log transmits at least as often
+/// as square.
+#[test]
+fn the_fig2_experiment_never_transmits_not_at_t3() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = concat!(env!("CARGO_MANIFEST_DIR"), "/../experiments/fig2.toml");
+    let out = tmp.path().join("fig2");
+    assert_eq!(cli(&["run", cfg, "--out", out.to_str().unwrap()]), 0);
+    let mut given: std::collections::BTreeMap<String, usize> = Default::default();
+    let mut row = String::new();
+    let mut steps = 0;
+    for (topic, _, m) in read_mcap(&out.join("log.mcap")) {
+        match topic.as_str() {
+            // Each episode's steps follow its episode message.
+            "/infogive/episode" => row = m["row"].as_str().unwrap().to_string(),
+            "/infogive/step" => {
+                steps += 1;
+                let n = given.entry(row.clone()).or_default();
+                if let Some(text) = m["info"]["text"].as_str() {
+                    assert!(!text.starts_with("NotAt(T3"), "{row}: {m}");
+                    *n += 1;
+                }
+            }
+            _ => {}
+        }
+    }
+    assert!(steps >= 60, "{steps} steps logged");
+    let of = |f: &str| {
+        given
+            .iter()
+            .find(|(label, _)| label.ends_with(&format!("f={f}")))
+            .map(|(_, &n)| n)
+            .unwrap_or_else(|| panic!("no f={f} row in {given:?}"))
+    };
+    assert!(of("log") >= of("square"), "{given:?}");
 }

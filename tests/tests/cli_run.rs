@@ -144,12 +144,12 @@ fn run_writes_outputs_and_the_log_agrees_with_the_core_math() {
 }
 
 #[test]
-fn the_same_seed_gives_the_same_results_with_1_and_2_threads() {
+fn the_same_seed_gives_the_same_results_with_1_2_and_8_threads() {
     let tmp = tempfile::tempdir().unwrap();
     let cfg = write_config(tmp.path(), "small.toml", SMALL_GRID);
     let mut logs = Vec::new();
     let mut csvs = Vec::new();
-    for threads in ["1", "2"] {
+    for threads in ["1", "2", "8"] {
         let out = tmp.path().join(format!("out{threads}"));
         assert_eq!(
             cli(&[
@@ -180,11 +180,88 @@ fn the_same_seed_gives_the_same_results_with_1_and_2_threads() {
                 .collect::<Vec<_>>(),
         );
     }
-    assert_eq!(csvs[0], csvs[1]);
-    assert_eq!(logs[0].len(), logs[1].len());
-    for (a, b) in logs[0].iter().zip(&logs[1]) {
-        assert_eq!(a, b);
+    for other in 1..csvs.len() {
+        assert_eq!(csvs[0], csvs[other]);
+        assert_eq!(logs[0].len(), logs[other].len());
+        for (a, b) in logs[0].iter().zip(&logs[other]) {
+            assert_eq!(a, b);
+        }
     }
+}
+
+/// Exact search whose node limit the 2 × 2 rows stay under and the 3 × 3 row exceeds.
+const FAILS_IN_THE_MIDDLE: &str = r#"
+name = "fails-in-the-middle"
+seed = 1
+trials = 2
+[domain]
+kind = "gridworld"
+[gridworld]
+n = 2
+m = 1
+[human]
+weights = [100.0, 10.0, 1.0, 1.0, 0.0]
+[planner]
+mode = "exact"
+max_nodes = 100000
+[log]
+mcap = false
+[[rows]]
+n = 2
+m = 1
+[[rows]]
+n = 3
+m = 2
+[[rows]]
+n = 2
+m = 1
+"#;
+
+#[test]
+fn a_failing_trial_keeps_the_trials_before_it_whatever_the_thread_count() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path(), "fails.toml", FAILS_IN_THE_MIDDLE);
+    let mut kept = Vec::new();
+    for threads in ["1", "2", "8"] {
+        let out = tmp.path().join(format!("out{threads}"));
+        assert_eq!(
+            cli(&[
+                "run",
+                &cfg,
+                "--out",
+                out.to_str().unwrap(),
+                "--threads",
+                threads
+            ]),
+            1
+        );
+        let summary = read_summary(&out);
+        assert!(
+            summary["failure"]
+                .as_str()
+                .unwrap()
+                .contains("exceeded max_nodes"),
+            "{summary}"
+        );
+        // Row, trial and results of every episode kept, the planning time aside.
+        let csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+        kept.push(
+            csv.lines()
+                .skip(1)
+                .map(|l| {
+                    let mut c: Vec<&str> = l.split(',').collect();
+                    c.remove(9);
+                    c.join(",")
+                })
+                .collect::<Vec<_>>(),
+        );
+    }
+    // The first row's two trials, and nothing of the third row, though with 2 and 8
+    // threads its trials finish in the same batch as the failing one.
+    assert_eq!(kept[0].len(), 2, "{:?}", kept[0]);
+    assert!(kept[0].iter().all(|l| l.starts_with("0,")), "{:?}", kept[0]);
+    assert_eq!(kept[0], kept[1]);
+    assert_eq!(kept[0], kept[2]);
 }
 
 #[test]

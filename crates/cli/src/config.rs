@@ -249,6 +249,9 @@ pub struct Row {
     pub label: String,
     /// The domain.
     pub domain: DomainSpec,
+    /// The planner mode of this row: the experiment's, with exact mode's default node limit
+    /// lowered to what this row's layers can hold.
+    pub mode: PlanMode,
     /// The human.
     pub human: HumanSpec,
 }
@@ -264,7 +267,7 @@ pub struct Experiment {
     pub trials: usize,
     /// Step cap per episode.
     pub step_cap: usize,
-    /// Planner mode.
+    /// Planner mode as configured (each row's, fitted to its domain, is [`Row::mode`]).
     pub mode: PlanMode,
     /// Information planning horizon in timesteps (0: unlimited).
     pub info_horizon: usize,
@@ -322,27 +325,24 @@ impl Experiment {
                 &format!("1..={MAX_STEP_CAP}"),
             ));
         }
-        let mut mode = match raw.planner.mode.as_str() {
-            "pruned" => {
-                if raw.planner.beam_width == 0 || raw.planner.beam_width > 100_000 {
-                    return Err(out_of_range(
-                        "planner.beam_width",
-                        raw.planner.beam_width,
-                        "1..=100000",
-                    ));
-                }
-                PlanMode::Pruned {
-                    beam_width: raw.planner.beam_width,
-                }
-            }
-            "exact" => {
-                if raw.planner.max_nodes == Some(0) {
-                    return Err(out_of_range("planner.max_nodes", 0, ">= 1"));
-                }
-                PlanMode::Exact {
-                    max_nodes: raw.planner.max_nodes.unwrap_or(PlanMode::DEFAULT_MAX_NODES),
-                }
-            }
+        // Both are checked whichever mode uses them, so a bad value is never silently ignored.
+        if raw.planner.beam_width == 0 || raw.planner.beam_width > 100_000 {
+            return Err(out_of_range(
+                "planner.beam_width",
+                raw.planner.beam_width,
+                "1..=100000",
+            ));
+        }
+        if raw.planner.max_nodes == Some(0) {
+            return Err(out_of_range("planner.max_nodes", 0, ">= 1"));
+        }
+        let mode = match raw.planner.mode.as_str() {
+            "pruned" => PlanMode::Pruned {
+                beam_width: raw.planner.beam_width,
+            },
+            "exact" => PlanMode::Exact {
+                max_nodes: raw.planner.max_nodes.unwrap_or(PlanMode::DEFAULT_MAX_NODES),
+            },
             other => {
                 return Err(bad_input(format!(
                     "planner.mode = {other:?} is not allowed, allowed: \"pruned\" or \"exact\""
@@ -408,13 +408,17 @@ impl Experiment {
                 }
             };
             let edges = domain.edges_per_node();
-            if let PlanMode::Exact { max_nodes } = &mut mode
-                && raw.planner.max_nodes.is_none()
-            {
-                // The default node limit, lowered to what this domain's layers can hold.
-                *max_nodes = (*max_nodes).min(MAX_LAYER_CANDIDATES / edges).max(1);
-            }
-            let (nodes_key, nodes) = match mode {
+            let row_mode = match mode {
+                // The default node limit, lowered to what this row's layers can hold (each
+                // row its own: a larger domain's limit must not cut a smaller one's).
+                PlanMode::Exact { max_nodes } if raw.planner.max_nodes.is_none() => {
+                    PlanMode::Exact {
+                        max_nodes: max_nodes.min(MAX_LAYER_CANDIDATES / edges).max(1),
+                    }
+                }
+                configured => configured,
+            };
+            let (nodes_key, nodes) = match row_mode {
                 PlanMode::Pruned { beam_width } => ("planner.beam_width", beam_width),
                 PlanMode::Exact { max_nodes } => ("planner.max_nodes", max_nodes),
             };
@@ -500,6 +504,7 @@ impl Experiment {
             rows.push(Row {
                 label,
                 domain,
+                mode: row_mode,
                 human: HumanSpec {
                     weights,
                     score,
@@ -589,4 +594,52 @@ pub fn trial_seed(base: u64, row: usize, trial: usize) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn exact_limits(planner: &str) -> Vec<usize> {
+        let text = format!(
+            "[domain]\nkind = \"gridworld\"\n[gridworld]\nn = 4\nm = 1\n[human]\nweights = [100.0, 10.0, 1.0, 1.0, 0.0]\n[planner]\n{planner}\n\
+             [[rows]]\nn = 4\nm = 1\n[[rows]]\nn = 6\nm = 1\n[[rows]]\nn = 4\nm = 1\n"
+        );
+        let exp = Experiment::from_toml(&text, "t").unwrap();
+        exp.rows
+            .iter()
+            .map(|r| match r.mode {
+                PlanMode::Exact { max_nodes } => max_nodes,
+                PlanMode::Pruned { .. } => panic!("exact mode expected"),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_default_node_limit_is_fitted_to_each_row_not_the_largest() {
+        // 4 types: 2·4·16 + 1 = 129 edges a node on the 4 × 4 grid, 2·4·36 + 1 = 289 on 6 × 6.
+        let small = (MAX_LAYER_CANDIDATES / 129).min(PlanMode::DEFAULT_MAX_NODES);
+        let large = (MAX_LAYER_CANDIDATES / 289).min(PlanMode::DEFAULT_MAX_NODES);
+        assert!(large < small);
+        assert_eq!(exact_limits("mode = \"exact\""), vec![small, large, small]);
+        // A limit the config sets is every row's.
+        assert_eq!(
+            exact_limits("mode = \"exact\"\nmax_nodes = 1000"),
+            vec![1000, 1000, 1000]
+        );
+    }
+
+    #[test]
+    fn planner_sizes_are_checked_in_either_mode() {
+        for planner in [
+            "mode = \"exact\"\nbeam_width = 0",
+            "mode = \"pruned\"\nmax_nodes = 0",
+        ] {
+            let text = format!(
+                "[domain]\nkind = \"gridworld\"\n[gridworld]\nn = 4\nm = 1\n[human]\nweights = [100.0, 10.0, 1.0, 1.0, 0.0]\n[planner]\n{planner}\n"
+            );
+            let err = Experiment::from_toml(&text, "t").unwrap_err().to_string();
+            assert!(err.contains("planner."), "{planner}: {err}");
+        }
+    }
 }

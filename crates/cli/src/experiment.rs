@@ -81,7 +81,7 @@ pub(crate) fn run_in<D: Domain>(
     };
     let config = EpisodeConfig {
         step_cap: exp.step_cap,
-        mode: exp.mode,
+        mode: row.mode,
         info_horizon: exp.info_horizon,
         skip_penalized: exp.skip_penalized,
     };
@@ -509,7 +509,11 @@ pub fn run_experiment(exp: &Experiment, dir: &Path) -> Result<RunOutput> {
                     results.push(res);
                 }
                 Err(e) => {
-                    failure.get_or_insert(e);
+                    // The trials after the first failing one (in job order) are dropped even
+                    // if they finished, so that what is kept does not depend on how many
+                    // ran at once: always every trial before it.
+                    failure = Some(e);
+                    break;
                 }
             }
         }

@@ -25,7 +25,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 pub use crate::learn_config::{
     LearnConfig, MAX_EPISODES, PreferenceChange, RECOVERY_WINDOW, RawEpsilon, RawLearn, RawMlp,
@@ -186,7 +186,7 @@ fn run_trial_in<D: Domain>(
         NoisyHuman::new(lc.noise_sigma, human_noise_seed(agent_seed)).map_err(bad_input)?;
     let config = EpisodeConfig {
         step_cap: exp.step_cap,
-        mode: exp.mode,
+        mode: row.mode,
         info_horizon: exp.info_horizon,
         skip_penalized: exp.skip_penalized,
     };
@@ -498,16 +498,19 @@ pub fn run_learn(config: &Path, out: Option<PathBuf>, threads: Option<usize>) ->
 pub fn learn_experiment(exp: &Experiment, lc: &LearnConfig, dir: &Path) -> Result<LearnSummary> {
     let created = prepare_out_dir(dir)?;
     let started = std::time::Instant::now();
-    let failed = AtomicBool::new(false);
+    // The lowest trial index that failed so far: a trial above it does not start, and one
+    // below it always does, so the trials kept (every one before the first failing trial)
+    // do not depend on the thread count.
+    let first_failed = AtomicUsize::new(usize::MAX);
     let outcomes: Vec<Option<Result<TrialOut>>> = (0..lc.trials)
         .into_par_iter()
         .map(|t| {
-            if CANCELLED.load(Ordering::SeqCst) || failed.load(Ordering::SeqCst) {
+            if CANCELLED.load(Ordering::SeqCst) || t > first_failed.load(Ordering::SeqCst) {
                 return None;
             }
             let out = run_trial(exp, lc, t);
             if out.is_err() {
-                failed.store(true, Ordering::SeqCst);
+                first_failed.fetch_min(t, Ordering::SeqCst);
             }
             Some(out)
         })
@@ -519,7 +522,8 @@ pub fn learn_experiment(exp: &Experiment, lc: &LearnConfig, dir: &Path) -> Resul
         match outcome {
             Ok(t) => trials.push(t),
             Err(e) => {
-                failure.get_or_insert(e);
+                failure = Some(e);
+                break;
             }
         }
     }

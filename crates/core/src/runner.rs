@@ -225,21 +225,13 @@ pub fn run_episode_reported<D: Domain>(
         let predicted = domain.predict(&belief, &action);
         let outcome = domain.execute(&action)?;
         domain.update_in_place(&mut belief, &action, &outcome.observation);
-        if plans.infos_ahead.is_empty() && !plans.pending.is_empty() {
-            // The information window is used up: plan the next one from B_H now.
-            plans.replan(
-                domain,
-                &belief,
-                now(&human_belief),
-                Reason::Horizon,
-                agent,
-                &mut summary,
-                observer,
-            )?;
-            stale = false;
-        }
+        // One replan at most a step: a violated determinization redoes everything, so the
+        // window running out on the same step needs no plan of its own.
         let reason = if domain.violates(&predicted, &outcome.observation) && !domain.is_done() {
             Some(Reason::Observation)
+        } else if plans.infos_ahead.is_empty() && !plans.pending.is_empty() {
+            // The information window is used up: plan the next one from B_H now.
+            Some(Reason::Horizon)
         } else if stale && !plans.infos_ahead.is_empty() {
             Some(Reason::Explored)
         } else {

@@ -453,3 +453,43 @@ fn an_explored_information_replans_the_window_from_the_belief_it_left() {
         "only {replanned} of 20 worlds replanned after exploring"
     );
 }
+
+#[test]
+fn a_step_whose_window_runs_out_as_its_observation_surprises_plans_once() {
+    let score = truth(0.0);
+    let start = FactoredBelief::uniform(Layout::uniform(FACTORS, VALUES).unwrap());
+    let forward = SymmetricNoise::new(0.0).unwrap();
+    let human = Human {
+        forward: &forward,
+        score: &score,
+        start: &start,
+    };
+    let ec = EpisodeConfig {
+        mode: PlanMode::Pruned { beam_width: 8 },
+        info_horizon: 2,
+        ..EpisodeConfig::default()
+    };
+    let mut observed = 0;
+    for world in 0..20u64 {
+        let mut seen = Plans::default();
+        let summary = run_episode(
+            &mut Tiny::new(FACTORS, VALUES, world),
+            &human,
+            &mut KnownScore(&score),
+            &ec,
+            &mut seen,
+        )
+        .unwrap();
+        assert_eq!(summary.plans, seen.plans.len());
+        for (t, reason, _, _) in &seen.plans {
+            if *reason == "observation" {
+                assert!(
+                    !seen.plans.iter().any(|p| p.0 == *t && p.1 == "horizon"),
+                    "world {world}: a horizon plan at step {t} was thrown away"
+                );
+                observed += 1;
+            }
+        }
+    }
+    assert!(observed > 0, "no observation replans to check");
+}

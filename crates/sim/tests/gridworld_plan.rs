@@ -3,7 +3,6 @@
 use infogive_core::domain::Domain;
 use infogive_sim::gridworld::{Dir, GridAction, GridConfig, GridDomain, GridObservation};
 use std::collections::VecDeque;
-use std::time::Instant;
 
 #[derive(Debug, Default, PartialEq)]
 struct Episode {
@@ -310,18 +309,11 @@ fn noisy_episodes_terminate() {
     }
 }
 
+/// Its speed is measured in the benches (`--bench episode`, grid N = 20), not here.
 #[test]
-fn planning_a_20_by_20_grid_is_fast() {
+fn a_20_by_20_sweep_from_the_uniform_belief_visits_every_cell() {
     let mut d = GridDomain::new(GridConfig::new(20, 20), 5).unwrap();
     let b = d.initial_belief();
-    let mut best = f64::INFINITY;
-    let mut len = 0;
-    for _ in 0..20 {
-        let t = Instant::now();
-        len = d.plan_actions(&b).len();
-        best = best.min(t.elapsed().as_secs_f64());
-    }
-    assert_eq!(len, 399 + 4 * 400);
-    assert!(best < 1e-3, "plan_actions took {best} s");
-    eprintln!("plan_actions N=20 M=20: {:.1} µs", best * 1e6);
+    // 399 moves, and at each of the 400 cells a Detect of each of the 4 types.
+    assert_eq!(d.plan_actions(&b).len(), 399 + 4 * 400);
 }
