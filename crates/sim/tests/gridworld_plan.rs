@@ -317,3 +317,53 @@ fn a_20_by_20_sweep_from_the_uniform_belief_visits_every_cell() {
     // 399 moves, and at each of the 400 cells a Detect of each of the 4 types.
     assert_eq!(d.plan_actions(&b).len(), 399 + 4 * 400);
 }
+
+/// Each step's action and the agent's human-facing belief the step recorded.
+#[derive(Default)]
+struct Steps(Vec<(String, infogive_core::belief::FactoredBelief)>);
+
+impl infogive_core::observer::Observer for Steps {
+    fn step(&mut self, r: &infogive_core::observer::StepRecord<'_>) {
+        self.0.push((r.action.to_string(), r.agent_belief.clone()));
+    }
+}
+
+/// Information at step t is given with the agent's belief after step t's own observation
+/// (Figure 2: detect, then tell): in the noise-free gridworld the belief each step records
+/// changes at every Detect step itself, and never at a Move.
+#[test]
+fn a_step_records_the_belief_after_its_own_observation() {
+    use infogive_core::prelude::*;
+    let weights = Weights::repeated(&[100.0, 10.0, 1.0, 1.0, 0.0], 16).unwrap();
+    let score = EntropyScore::new(weights, ScoreParams::default()).unwrap();
+    let forward = SymmetricNoise::new(0.0).unwrap();
+    let start = FactoredBelief::uniform(Layout::uniform(16, 5).unwrap());
+    let human = Human {
+        forward: &forward,
+        score: &score,
+        start: &start,
+    };
+    let config = EpisodeConfig {
+        mode: PlanMode::Pruned { beam_width: 8 },
+        ..EpisodeConfig::default()
+    };
+    let mut detects_that_changed = 0;
+    for seed in 0..5 {
+        let mut d = GridDomain::new(GridConfig::new(4, 3), seed).unwrap();
+        let mut steps = Steps::default();
+        run_episode(&mut d, &human, &mut KnownScore(&score), &config, &mut steps).unwrap();
+        let mut before = start.clone();
+        for (t, (action, belief)) in steps.0.iter().enumerate() {
+            let changed = belief != &before;
+            if action.starts_with("Move") {
+                assert!(!changed, "seed {seed}, step {t}: {action} changed the belief");
+            } else if action.starts_with("Detect") {
+                // A Detect rules its type in or out at the agent's cell, at once.
+                assert!(changed, "seed {seed}, step {t}: {action} left the belief as it was");
+                detects_that_changed += 1;
+            }
+            before = belief.clone();
+        }
+    }
+    assert!(detects_that_changed > 0);
+}
