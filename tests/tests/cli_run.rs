@@ -11,6 +11,18 @@ fn write_config(dir: &std::path::Path, name: &str, text: &str) -> String {
     p.to_string_lossy().into_owned()
 }
 
+/// The lines of `episodes.csv` in `out` (header first) without the planning-time column.
+fn episodes_without_runtime(out: &std::path::Path) -> Vec<String> {
+    let csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+    csv.lines()
+        .map(|l| {
+            let mut c: Vec<&str> = l.split(',').collect();
+            c.remove(9);
+            c.join(",")
+        })
+        .collect()
+}
+
 fn factors(v: &Value) -> Vec<Vec<f64>> {
     v.as_array()
         .unwrap()
@@ -168,17 +180,7 @@ fn the_same_seed_gives_the_same_results_with_1_2_and_8_threads() {
                 .map(|(t, time, v)| (t, time, without_wall_clock(v)))
                 .collect::<Vec<_>>(),
         );
-        let csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
-        // Drop the planning-time column.
-        csvs.push(
-            csv.lines()
-                .map(|l| {
-                    let mut c: Vec<&str> = l.split(',').collect();
-                    c.remove(9);
-                    c.join(",")
-                })
-                .collect::<Vec<_>>(),
-        );
+        csvs.push(episodes_without_runtime(&out));
     }
     for other in 1..csvs.len() {
         assert_eq!(csvs[0], csvs[other]);
@@ -244,17 +246,7 @@ fn a_failing_trial_keeps_the_trials_before_it_whatever_the_thread_count() {
             "{summary}"
         );
         // Row, trial and results of every episode kept, the planning time aside.
-        let csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
-        kept.push(
-            csv.lines()
-                .skip(1)
-                .map(|l| {
-                    let mut c: Vec<&str> = l.split(',').collect();
-                    c.remove(9);
-                    c.join(",")
-                })
-                .collect::<Vec<_>>(),
-        );
+        kept.push(episodes_without_runtime(&out).split_off(1));
     }
     // The first row's two trials, and nothing of the third row, though with 2 and 8
     // threads its trials finish in the same batch as the failing one.

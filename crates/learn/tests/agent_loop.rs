@@ -154,6 +154,31 @@ fn config(history: bool) -> AgentConfig {
     }
 }
 
+/// The simulated human's parts: R_H, a noise-free T_H and the uniform B_H⁰.
+struct HumanParts {
+    score: EntropyScore,
+    forward: SymmetricNoise,
+    start: FactoredBelief,
+}
+
+impl HumanParts {
+    fn new(repeat_penalty: f64) -> Self {
+        Self {
+            score: truth(repeat_penalty),
+            forward: SymmetricNoise::new(0.0).unwrap(),
+            start: FactoredBelief::uniform(Layout::uniform(FACTORS, VALUES).unwrap()),
+        }
+    }
+
+    fn human(&self) -> Human<'_> {
+        Human {
+            forward: &self.forward,
+            score: &self.score,
+            start: &self.start,
+        }
+    }
+}
+
 #[derive(Default)]
 struct Trains(Vec<TrainRecord>);
 impl Observer for Trains {
@@ -164,14 +189,8 @@ impl Observer for Trains {
 
 /// Per episode: (learned agent's score, oracle's score), and the agent at the end.
 fn run(episodes: usize, seed: u64, penalty: f64) -> (Vec<(f64, f64)>, LearningAgent) {
-    let score = truth(penalty);
-    let forward = SymmetricNoise::new(0.0).unwrap();
-    let start = FactoredBelief::uniform(Layout::uniform(FACTORS, VALUES).unwrap());
-    let human = Human {
-        forward: &forward,
-        score: &score,
-        start: &start,
-    };
+    let parts = HumanParts::new(penalty);
+    let (human, score) = (parts.human(), &parts.score);
     let ec = EpisodeConfig {
         step_cap: 200,
         mode: PlanMode::Pruned { beam_width: 8 },
@@ -206,7 +225,7 @@ fn run(episodes: usize, seed: u64, penalty: f64) -> (Vec<(f64, f64)>, LearningAg
         let oracle = run_episode(
             &mut Tiny::new(FACTORS, VALUES, world),
             &human,
-            &mut KnownScore(&score),
+            &mut KnownScore(score),
             &ec,
             &mut NoObserver,
         )
@@ -375,14 +394,8 @@ impl Observer for Plans {
 
 #[test]
 fn an_explored_information_replans_the_window_from_the_belief_it_left() {
-    let score = truth(0.0);
-    let start = FactoredBelief::uniform(Layout::uniform(FACTORS, VALUES).unwrap());
-    let forward = SymmetricNoise::new(0.0).unwrap();
-    let human = Human {
-        forward: &forward,
-        score: &score,
-        start: &start,
-    };
+    let parts = HumanParts::new(0.0);
+    let (human, score) = (parts.human(), &parts.score);
     let ec = EpisodeConfig {
         mode: PlanMode::Pruned { beam_width: 8 },
         ..EpisodeConfig::default()
@@ -394,7 +407,7 @@ fn an_explored_information_replans_the_window_from_the_belief_it_left() {
         run_episode(
             &mut Tiny::new(FACTORS, VALUES, world),
             &human,
-            &mut KnownScore(&score),
+            &mut KnownScore(score),
             &ec,
             &mut known,
         )
@@ -403,7 +416,7 @@ fn an_explored_information_replans_the_window_from_the_belief_it_left() {
 
         let at = 3;
         let mut agent = ExploresOnce {
-            score: &score,
+            score,
             at,
             info: 0,
             t: 0,
@@ -456,14 +469,8 @@ fn an_explored_information_replans_the_window_from_the_belief_it_left() {
 
 #[test]
 fn a_step_whose_window_runs_out_as_its_observation_surprises_plans_once() {
-    let score = truth(0.0);
-    let start = FactoredBelief::uniform(Layout::uniform(FACTORS, VALUES).unwrap());
-    let forward = SymmetricNoise::new(0.0).unwrap();
-    let human = Human {
-        forward: &forward,
-        score: &score,
-        start: &start,
-    };
+    let parts = HumanParts::new(0.0);
+    let (human, score) = (parts.human(), &parts.score);
     let ec = EpisodeConfig {
         mode: PlanMode::Pruned { beam_width: 8 },
         info_horizon: 2,
@@ -475,7 +482,7 @@ fn a_step_whose_window_runs_out_as_its_observation_surprises_plans_once() {
         let summary = run_episode(
             &mut Tiny::new(FACTORS, VALUES, world),
             &human,
-            &mut KnownScore(&score),
+            &mut KnownScore(score),
             &ec,
             &mut seen,
         )

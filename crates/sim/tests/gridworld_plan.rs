@@ -356,10 +356,16 @@ fn a_step_records_the_belief_after_its_own_observation() {
         for (t, (action, belief)) in steps.0.iter().enumerate() {
             let changed = belief != &before;
             if action.starts_with("Move") {
-                assert!(!changed, "seed {seed}, step {t}: {action} changed the belief");
+                assert!(
+                    !changed,
+                    "seed {seed}, step {t}: {action} changed the belief"
+                );
             } else if action.starts_with("Detect") {
                 // A Detect rules its type in or out at the agent's cell, at once.
-                assert!(changed, "seed {seed}, step {t}: {action} left the belief as it was");
+                assert!(
+                    changed,
+                    "seed {seed}, step {t}: {action} left the belief as it was"
+                );
                 detects_that_changed += 1;
             }
             before = belief.clone();
