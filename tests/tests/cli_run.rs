@@ -11,6 +11,18 @@ fn write_config(dir: &std::path::Path, name: &str, text: &str) -> String {
     p.to_string_lossy().into_owned()
 }
 
+/// `infogive run CFG --out OUT --threads THREADS`: its exit code.
+fn run_on_threads(cfg: &str, out: &std::path::Path, threads: &str) -> i32 {
+    cli(&[
+        "run",
+        cfg,
+        "--out",
+        out.to_str().unwrap(),
+        "--threads",
+        threads,
+    ])
+}
+
 /// The lines of `episodes.csv` in `out` (header first) without the planning-time column.
 fn episodes_without_runtime(out: &std::path::Path) -> Vec<String> {
     let csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
@@ -163,17 +175,7 @@ fn the_same_seed_gives_the_same_results_with_1_2_and_8_threads() {
     let mut csvs = Vec::new();
     for threads in ["1", "2", "8"] {
         let out = tmp.path().join(format!("out{threads}"));
-        assert_eq!(
-            cli(&[
-                "run",
-                &cfg,
-                "--out",
-                out.to_str().unwrap(),
-                "--threads",
-                threads
-            ]),
-            0
-        );
+        assert_eq!(run_on_threads(&cfg, &out, threads), 0);
         logs.push(
             read_mcap(&out.join("log.mcap"))
                 .into_iter()
@@ -226,17 +228,7 @@ fn a_failing_trial_keeps_the_trials_before_it_whatever_the_thread_count() {
     let mut kept = Vec::new();
     for threads in ["1", "2", "8"] {
         let out = tmp.path().join(format!("out{threads}"));
-        assert_eq!(
-            cli(&[
-                "run",
-                &cfg,
-                "--out",
-                out.to_str().unwrap(),
-                "--threads",
-                threads
-            ]),
-            1
-        );
+        assert_eq!(run_on_threads(&cfg, &out, threads), 1);
         let summary = read_summary(&out);
         assert!(
             summary["failure"]
