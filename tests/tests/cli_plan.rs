@@ -251,6 +251,15 @@ fn beam_width_and_max_nodes_are_bounded() {
             "max_nodes = 1000000000000",
         ),
         ("exact", "max_nodes", json!(0), "max_nodes = 0"),
+        // Checked even where the mode does not use them.
+        ("pruned", "max_nodes", json!(0), "max_nodes = 0"),
+        (
+            "pruned",
+            "max_nodes",
+            json!(99_999_999_999_999u64),
+            "max_nodes = 99999999999999",
+        ),
+        ("exact", "beam_width", json!(0), "beam_width = 0"),
     ] {
         let mut p = problem();
         p["mode"] = json!(mode);

@@ -630,14 +630,17 @@ fn the_log_says_what_made_it() {
         "--out",
         out.to_str().unwrap(),
         "--seed",
-        "7",
+        "8",
         "--trials",
         "2",
     ];
     assert_eq!(cli(&args), 0);
     let meta = read_metadata(&out.join("log.mcap"));
     assert_eq!(meta["command"], "run");
-    assert_eq!(meta["seed"], "7", "the seed the run used, after --seed");
+    assert_eq!(
+        meta["seed"], "8",
+        "the seed the run used, after --seed (the config says 7)"
+    );
     assert_eq!(meta["trials"], "2");
     assert_eq!(meta["config_toml"], SMALL_GRID, "the config as read");
     assert_eq!(meta["infogive_version"], env!("CARGO_PKG_VERSION"));

@@ -111,15 +111,14 @@ pub fn run_trial(exp: &Experiment, row_index: usize, trial: usize) -> Result<Tri
     let at = || format!("row {:?}, trial {trial} (seed {seed})", row.label);
     match &row.domain {
         DomainSpec::Grid(g) => {
-            let mut d = GridDomain::new(g.clone(), seed)
-                .map_err(bad_input)
-                .with_context(at)?;
+            // Not bad input (exit code 2 means nothing was written): `check_domains` built
+            // every row's first trial before any file was touched, so a world that cannot be
+            // built here is a later trial's, after others may have finished.
+            let mut d = GridDomain::new(g.clone(), seed).with_context(at)?;
             run_in(&mut d, exp, row_index, row, trial, seed, None)
         }
         DomainSpec::Zones(z) => {
-            let mut d = ZonesDomain::new((**z).clone(), seed)
-                .map_err(bad_input)
-                .with_context(at)?;
+            let mut d = ZonesDomain::new((**z).clone(), seed).with_context(at)?;
             run_in(&mut d, exp, row_index, row, trial, seed, None)
         }
     }

@@ -279,11 +279,13 @@ fn run_trial(exp: &Experiment, lc: &LearnConfig, trial: usize) -> Result<TrialOu
     let seed = trial_seed(exp.seed, 0, trial);
     match &row.domain {
         DomainSpec::Grid(g) => {
-            let make = |s: u64| GridDomain::new(g.clone(), s).map_err(bad_input);
+            // `check_learn` built trial 0's first world as bad input; any later world that
+            // cannot be built is an ordinary failure (other episodes may have finished).
+            let make = |s: u64| GridDomain::new(g.clone(), s).map_err(anyhow::Error::new);
             run_trial_in(&make, exp, row, lc, trial, seed)
         }
         DomainSpec::Zones(z) => {
-            let make = |s: u64| ZonesDomain::new((**z).clone(), s).map_err(bad_input);
+            let make = |s: u64| ZonesDomain::new((**z).clone(), s).map_err(anyhow::Error::new);
             run_trial_in(&make, exp, row, lc, trial, seed)
         }
     }

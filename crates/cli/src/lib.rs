@@ -277,7 +277,7 @@ pub fn write_atomically(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
         "{}.tmp",
         path.extension().and_then(|e| e.to_str()).unwrap_or("")
     ));
-    let written = std::fs::write(&tmp, bytes)
+    let written = write_synced(&tmp, bytes)
         .with_context(|| format!("writing {}", tmp.display()))
         .and_then(|()| {
             std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))
@@ -286,6 +286,20 @@ pub fn write_atomically(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
         std::fs::remove_file(&tmp).ok();
     }
     written
+}
+
+/// Writes `bytes` to `path` and syncs them to the disk, so that a rename after it never
+/// leaves an empty file under the final name after a crash.
+fn write_synced(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write;
+    let mut file = std::fs::File::create(path)?;
+    file.write_all(bytes)?;
+    file.sync_all()
+}
+
+/// Syncs a file another writer closed (a plot, the log) before it is renamed into place.
+pub(crate) fn sync_closed(path: &std::path::Path) -> std::io::Result<()> {
+    std::fs::File::open(path)?.sync_all()
 }
 
 /// What drawing a plot as SVG and as PNG gave, each on its own.
@@ -308,6 +322,7 @@ pub fn draw_atomically(
 ) -> Result<()> {
     let tmp = temporary_plot_path(path);
     let drawn = draw(&tmp)
+        .and_then(|()| sync_closed(&tmp).map_err(anyhow::Error::from))
         .and_then(|()| std::fs::rename(&tmp, path).map_err(anyhow::Error::from))
         .with_context(|| format!("writing {}", path.display()));
     if drawn.is_err() {

@@ -31,8 +31,16 @@ fn belief_schema() -> Value {
     json!({"type": "array", "items": {"type": "array", "items": {"type": "number"}}})
 }
 
+/// An information, or null (none given or planned).
 fn info_schema() -> Value {
-    json!({"type": ["object", "null"], "properties": {
+    let mut info = information_schema();
+    info["type"] = json!(["object", "null"]);
+    info
+}
+
+/// An information (an entry of the information space: never null).
+fn information_schema() -> Value {
+    json!({"type": "object", "properties": {
         "factor": {"type": "integer", "minimum": 0},
         "values": {"type": "array", "items": {"type": "integer", "minimum": 0}},
         "text": {"type": "string"}}, "required": ["factor", "values", "text"]})
@@ -85,7 +93,7 @@ pub fn topic_schema(topic: Topic) -> Value {
                 ("human_belief", belief_schema()),
                 (
                     "info_space",
-                    json!({"type": "array", "items": info_schema()}),
+                    json!({"type": "array", "items": information_schema()}),
                 ),
             ],
         ),
@@ -128,7 +136,7 @@ pub fn topic_schema(topic: Topic) -> Value {
                 ),
                 (
                     "planned_info",
-                    json!({"type": "array", "items": info_schema()}),
+                    json!({"type": "array", "items": information_schema()}),
                 ),
                 ("planned_score", num()),
                 ("nodes", int()),
@@ -271,6 +279,8 @@ impl LogWriter {
             .and_then(|()| self.writer.finish().context("finishing the MCAP log"));
         drop(self.writer);
         let renamed = finished.and_then(|_| {
+            crate::sync_closed(&self.tmp)
+                .with_context(|| format!("syncing {}", self.tmp.display()))?;
             std::fs::rename(&self.tmp, &self.path)
                 .with_context(|| format!("renaming to {}", self.path.display()))
         });

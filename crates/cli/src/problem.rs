@@ -294,6 +294,20 @@ impl Shape {
 /// The search mode with its limit checked; the second value is set when exact mode's default
 /// limit had to be lowered to fit the memory budget.
 fn plan_mode(p: &ProblemJson, shape: &Shape) -> Result<(PlanMode, Option<usize>)> {
+    // The other mode's limit, when given, is checked against its own range too: a bad
+    // value is never silently ignored.
+    let (unused_key, unused, unused_max) = if p.mode == "exact" {
+        ("beam_width", p.beam_width, MAX_BEAM_WIDTH)
+    } else {
+        ("max_nodes", p.max_nodes, MAX_MAX_NODES)
+    };
+    if let Some(n) = unused.filter(|&n| n == 0 || n > unused_max) {
+        return Err(bad_input(format!(
+            "{unused_key} = {n} is out of range, allowed: 1..={unused_max} (checked though \
+             mode = {:?} does not use it)",
+            p.mode
+        )));
+    }
     let (exact, key, hard_max) = match p.mode.as_str() {
         "exact" => (true, "max_nodes", MAX_MAX_NODES),
         "pruned" => (false, "beam_width", MAX_BEAM_WIDTH),

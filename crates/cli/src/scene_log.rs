@@ -104,8 +104,8 @@ pub fn run_trial_logged(exp: &Experiment, row: usize, trial: usize) -> Result<Tr
         return run_trial(exp, row, trial);
     }
     let seed = crate::config::trial_seed(exp.seed, row, trial);
+    // A later trial's world (see `experiment::run_trial`): an ordinary failure.
     let inner = ZonesDomain::new((**z).clone(), seed)
-        .map_err(crate::error::bad_input)
         .with_context(|| format!("row {:?}, trial {trial} (seed {seed})", r.label))?;
     let latest = Rc::new(RefCell::new(None));
     let mut domain = SceneCapture {

@@ -336,8 +336,8 @@ fn a_failing_trial_keeps_the_finished_trials_and_exits_with_its_code() {
     assert_eq!(s["cancelled"], false);
     assert!(s["failure"].as_str().unwrap().contains("max_nodes"), "{s}");
 
-    // One placement try: the worlds of trial 2 cannot be placed (bad input, exit code 2);
-    // trials 0 and 1 are kept.
+    // One placement try: the worlds of trial 2 cannot be placed. Trials 0 and 1 are kept,
+    // so it is a trial failure (exit code 1), not bad input (2: nothing written).
     let cfg = tmp.path().join("placement.toml");
     std::fs::write(
         &cfg,
@@ -351,7 +351,7 @@ fn a_failing_trial_keeps_the_finished_trials_and_exits_with_its_code() {
     .unwrap();
     let out = tmp.path().join("placement");
     let (code, err) = run_bin(&cfg, &out);
-    assert_eq!(code, 2, "{err}");
+    assert_eq!(code, 1, "{err}");
     assert!(err.contains("or raise zones.placement_tries"), "{err}");
     assert_whole_outputs(&out);
     assert_eq!(trials_in(&out), ["0", "1"]);
