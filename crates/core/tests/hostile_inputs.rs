@@ -600,3 +600,46 @@ fn twins_near_zero_or_one_are_both_expanded_in_exact_search() {
     let p = problem(&forward, &score, &start, &trajectory, &infos);
     assert_exact_is_brute(&p, "a small marginal");
 }
+
+#[test]
+fn a_small_side_of_the_partition_is_scored_as_the_direct_update_scores_it() {
+    let forward = identity();
+    // The side where NotAt(0) does not hold has mass 2e-9: its sums, taken as the factor's
+    // less the information's, lost enough precision for a gain just under the threshold
+    // (0.99999896) to score as just over it.
+    let w = 1.442693454;
+    let start = belief(&[vec![2e-9, 0.5, 0.499999998]]);
+    let trajectory = [belief(&[vec![0.9999999999, 5e-11, 5e-11]])];
+    let infos = InfoSpace::new(
+        vec![Information::new(0, vec![1, 2], "NotAt(0)")],
+        start.layout(),
+    )
+    .unwrap();
+    let weights = Weights::new(&[vec![w, w, w]], None).unwrap();
+    let score = EntropyScore::new(weights, ScoreParams::default()).unwrap();
+    let p = problem(&forward, &score, &start, &trajectory, &infos);
+    assert_eq!(
+        brute_force(&p).infos,
+        vec![None],
+        "the instance lost its point"
+    );
+    assert_exact_is_brute(&p, "a gain just under the threshold");
+
+    // The human nearly sure of not-T1 (1e-8 on it), the agent at 0.6 for NotAt(T1): the
+    // plan's score must be the replayed one.
+    let start = belief(&[vec![1e-8, 0.5 - 0.5e-8, 0.5 - 0.5e-8]]);
+    let trajectory = [belief(&[vec![0.4, 0.3, 0.3]])];
+    let infos = InfoSpace::new(
+        vec![Information::new(0, vec![1, 2], "NotAt(T1)")],
+        start.layout(),
+    )
+    .unwrap();
+    let params = ScoreParams {
+        null: -1000.0,
+        threshold: -100.0,
+        ..ScoreParams::default()
+    };
+    let score = EntropyScore::new(Weights::ones(start.layout()), params).unwrap();
+    let p = problem(&forward, &score, &start, &trajectory, &infos);
+    assert_exact_is_brute(&p, "a near-certain human told otherwise");
+}

@@ -17,6 +17,14 @@ pub(crate) const NULL_KEY: u32 = 0;
 /// the edge's score and the materialized child agree on the edge rules.
 const CLOSED_FORM_MIN_MASS: f64 = 1e-9;
 
+/// Below this share of the factor's mass on the side where the information does not hold,
+/// the closed form is skipped for the direct update too: that side's sums are the factor's
+/// less the information's, and the subtraction's rounding (about 1e-16 of the factor's sums)
+/// is scaled by β = (1 − q) / rest. At a share of 3e-9 the entropy was off by 4.5e-6, enough
+/// to score an edge just under the threshold as just over it; at 1e-4 the error is about
+/// 1e-12 of the factor's entropy.
+const CLOSED_FORM_MIN_REST_SHARE: f64 = 1e-4;
+
 /// One scored edge out of a node.
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct Candidate {
@@ -522,7 +530,10 @@ fn info_outcome(
         eh += s.weighted_log[base + v];
     }
     let rest = s.factor_mass[k] - m;
-    let factor_entropy = if m > CLOSED_FORM_MIN_MASS && rest > CLOSED_FORM_MIN_MASS {
+    let closed_form = m > CLOSED_FORM_MIN_MASS
+        && rest > CLOSED_FORM_MIN_MASS
+        && rest > CLOSED_FORM_MIN_REST_SHARE * s.factor_mass[k];
+    let factor_entropy = if closed_form {
         let alpha = q / m;
         let beta = (1.0 - q) / rest;
         let wn = s.factor_weighted[k] - wh;
@@ -530,7 +541,8 @@ fn info_outcome(
         -es.weights().factor_weight(k)
             * (x_ln_x(alpha) * wh + alpha * eh + x_ln_x(beta) * wn + beta * en)
     } else {
-        // A side without mass: the spread rule, computed directly.
+        // A side without mass (the spread rule) or too little for the closed form: computed
+        // directly.
         let r = layout.range(k);
         s.edge_factor.clear();
         s.edge_factor.extend_from_slice(&fw[r.clone()]);
