@@ -49,7 +49,12 @@ fn random_dist(rng: &mut ChaCha8Rng, n: usize) -> Vec<f64> {
 /// start uniform and τ_{B_A} comes from a Bayes-filter agent: a true state is drawn, and at each step the agent may observe one factor: a negative
 /// observation rules a value out, a positive one reveals the factor's true value.
 fn filtered_instance(seed: u64, max_t: usize) -> Instance {
-    let mut i = instance(seed, max_t);
+    filtered_instance_sized(seed, max_t, 3)
+}
+
+/// [`filtered_instance`] with factors of 2 to `max_size` values.
+fn filtered_instance_sized(seed: u64, max_t: usize, max_size: usize) -> Instance {
+    let mut i = instance_sized(seed, max_t, max_size);
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
     let layout = i.start.layout().clone();
     // Both beliefs start uniform, as in both of the paper's domains.
@@ -81,9 +86,16 @@ fn filtered_instance(seed: u64, max_t: usize) -> Instance {
 }
 
 fn instance(seed: u64, max_t: usize) -> Instance {
+    instance_sized(seed, max_t, 3)
+}
+
+/// [`instance`] with factors of 2 to `max_size` values.
+fn instance_sized(seed: u64, max_t: usize, max_size: usize) -> Instance {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let factors = rng.random_range(1..=2);
-    let sizes: Vec<usize> = (0..factors).map(|_| rng.random_range(2..=3)).collect();
+    let sizes: Vec<usize> = (0..factors)
+        .map(|_| rng.random_range(2..=max_size))
+        .collect();
     let layout = Layout::new(&sizes).unwrap();
     let start = if rng.random_bool(0.5) {
         FactoredBelief::uniform(layout.clone())
@@ -262,8 +274,67 @@ fn pruned_reaches_99_percent_of_exact() {
             pruned.score,
             exact.score
         );
+        // Where the exact score is positive, the plain ratio too.
+        if exact.score > 0.0 {
+            assert!(
+                pruned.score >= 0.99 * exact.score,
+                "seed {seed}: pruned {} exact {}",
+                pruned.score,
+                exact.score
+            );
+        }
     }
     eprintln!("worst pruned/exact ratio: {worst}");
+}
+
+/// The paper's settings (threshold 1, no history penalty; T_H noise 0 or 0.05) on factors of
+/// 2 to 5 values (the grid's cells have 5): at least 99% of exact on every instance. With
+/// thresholds below 1 and factors of 4 or 5 values the beam can fall short (ARCHITECTURE.md).
+#[test]
+fn pruned_reaches_99_percent_of_exact_at_the_papers_settings_on_larger_factors() {
+    let (mut checked, mut too_large) = (0, 0);
+    for seed in 5000..6200 {
+        let i = filtered_instance_sized(seed, 8, 5);
+        let params = i.score.params();
+        if params.threshold != 1.0 || params.repeat_penalty != 0.0 {
+            continue;
+        }
+        // The few whose exact DAG outgrows this are left out (and counted below).
+        let Ok(exact) =
+            InfoPlanner::new(PlanMode::Exact { max_nodes: 100_000 }).plan(&problem(&i, &i.score))
+        else {
+            too_large += 1;
+            continue;
+        };
+        let pruned = InfoPlanner::new(PlanMode::default())
+            .plan(&problem(&i, &i.score))
+            .unwrap();
+        let scale = exact.score.abs().max(10.0);
+        assert!(
+            exact.score - pruned.score <= 0.01 * scale,
+            "seed {seed}: pruned {} exact {}",
+            pruned.score,
+            exact.score
+        );
+        if exact.score > 0.0 {
+            assert!(
+                pruned.score >= 0.99 * exact.score,
+                "seed {seed}: pruned {} exact {}",
+                pruned.score,
+                exact.score
+            );
+        }
+        checked += 1;
+    }
+    assert!(
+        checked >= 200,
+        "only {checked} instances at the paper's settings"
+    );
+    assert!(
+        too_large * 10 <= checked,
+        "{too_large} too large for exact search"
+    );
+    eprintln!("{checked} instances at the paper's settings ({too_large} too large for exact)");
 }
 
 /// On adversarial trajectories (beliefs that jump at random, which no Bayes filter makes,

@@ -120,7 +120,8 @@ pub struct PlanStats {
     pub edges: u64,
     /// Children dropped because an identical node already existed in their layer.
     pub merged: u64,
-    /// Children dropped by the beam (0 in exact mode).
+    /// Children dropped by the beam, plus edges not scored on settled factors and, with the
+    /// penalized-information rule on, penalized edges not scored (those in exact mode too).
     pub pruned: u64,
     /// Wall-clock planning time.
     pub runtime_s: f64,
