@@ -683,11 +683,20 @@ fn exact_mode_lowers_its_default_node_limit_to_what_the_domain_allows() {
     let exact = SMALL_GRID.replace("[log]", "[planner]\nmode = \"exact\"\nhorizon = 3\n\n[log]");
     let cfg = write_config(tmp.path(), "exact.toml", &exact);
     let exp = infogive_cli::config::Experiment::from_toml(&exact, "exact").unwrap();
-    // 3 × 3 cells, 4 types: 73 candidate edges a node.
+    // 3 × 3 cells, 4 types: 73 candidate edges a node. Each row's limit is fitted to it; the
+    // experiment keeps the mode as configured.
+    for row in &exp.rows {
+        assert_eq!(
+            row.mode,
+            PlanMode::Exact {
+                max_nodes: infogive_cli::config::MAX_LAYER_CANDIDATES / 73
+            }
+        );
+    }
     assert_eq!(
         exp.mode,
         PlanMode::Exact {
-            max_nodes: infogive_cli::config::MAX_LAYER_CANDIDATES / 73
+            max_nodes: PlanMode::DEFAULT_MAX_NODES
         }
     );
     let out = tmp.path().join("out");

@@ -136,7 +136,7 @@ pub fn topic_schema(topic: Topic) -> Value {
                 ),
                 (
                     "planned_info",
-                    json!({"type": "array", "items": information_schema()}),
+                    json!({"type": "array", "items": info_schema()}),
                 ),
                 ("planned_score", num()),
                 ("nodes", int()),
