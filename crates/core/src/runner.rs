@@ -225,8 +225,8 @@ pub fn run_episode_reported<D: Domain>(
         let predicted = domain.predict(&belief, &action);
         let outcome = domain.execute(&action)?;
         domain.update_in_place(&mut belief, &action, &outcome.observation);
-        // One replan at most a step: a violated determinization redoes everything, so the
-        // window running out on the same step needs no plan of its own.
+        // A violated determinization redoes everything, so the window running out (or an
+        // explored information) on the same step needs no plan of its own.
         let reason = if domain.violates(&predicted, &outcome.observation) && !domain.is_done() {
             Some(Reason::Observation)
         } else if plans.infos_ahead.is_empty() && !plans.pending.is_empty() {

@@ -3,9 +3,10 @@
 //! score s̃ = R_H + N(0, σ²) (a [`NoisyHuman`](crate::train::NoisyHuman) the runner holds,
 //! [`run_episode_reported`](infogive_core::runner::run_episode_reported): the agent never
 //! sees R_H), stores `(B_H, B_H', s̃)` and takes a minibatch step every timestep (lines
-//! 7–11). The runner replans at each episode start and on every violated
-//! determinization with whatever [`InfoAgent::planning_score`] returns then: the current
-//! network.
+//! 7–11). The runner replans at each episode start, on every violated determinization,
+//! when the acting plan or the information window runs out, and at the step after an
+//! explored information other than the plan's, with whatever
+//! [`InfoAgent::planning_score`] returns then: the current network.
 //!
 //! # Target scale
 //! The network regresses `s̃ / target_scale` and the planning score multiplies its output

@@ -226,7 +226,8 @@ impl EpsilonSchedule {
     }
 
     /// Restarts the decay from `value` (in [0, 1]), e.g. when the human's preferences
-    /// change (§5.2).
+    /// change (§5.2), over the decay length in force (the last [`EpsilonSchedule::restart`]'s,
+    /// or the schedule's own).
     pub fn reset(&mut self, value: f64) -> Result<()> {
         self.restart(value, self.decay_episodes)
     }

@@ -488,15 +488,20 @@ fn a_step_whose_window_runs_out_as_its_observation_surprises_plans_once() {
         )
         .unwrap();
         assert_eq!(summary.plans, seen.plans.len());
-        for (t, reason, _, _) in &seen.plans {
+        for (i, (t, reason, _, _)) in seen.plans.iter().enumerate() {
             if *reason == "observation" {
                 assert!(
                     !seen.plans.iter().any(|p| p.0 == *t && p.1 == "horizon"),
                     "world {world}: a horizon plan at step {t} was thrown away"
                 );
-                observed += 1;
+                // The plan before it had its window run out at this very step.
+                let before = i.checked_sub(1).map(|j| &seen.plans[j]);
+                observed += usize::from(before.is_some_and(|p| p.0 + p.3.len() == *t));
             }
         }
     }
-    assert!(observed > 0, "no observation replans to check");
+    assert!(
+        observed > 0,
+        "no observation replan fell on a step where the window ran out"
+    );
 }
