@@ -263,28 +263,29 @@ fn pruned_reaches_99_percent_of_exact() {
             pruned.score <= exact.score + 1e-9 * exact.score.abs().max(1.0),
             "seed {seed}: pruned beats exact"
         );
-        // Scores can be negative or near zero; compare on the gap relative to the scale of
-        // the problem (the exact score or, near zero, one below-threshold penalty).
-        let scale = exact.score.abs().max(10.0);
-        let ratio = 1.0 - (exact.score - pruned.score) / scale;
-        worst = worst.min(ratio);
-        assert!(
-            ratio >= 0.99,
-            "seed {seed}: pruned {} exact {} ({ratio})",
-            pruned.score,
-            exact.score
-        );
-        // Where the exact score is positive, the plain ratio too.
-        if exact.score > 0.0 {
-            assert!(
-                pruned.score >= 0.99 * exact.score,
-                "seed {seed}: pruned {} exact {}",
-                pruned.score,
-                exact.score
-            );
-        }
+        worst = worst.min(assert_within_1_percent(seed, pruned.score, exact.score));
     }
     eprintln!("worst pruned/exact ratio: {worst}");
+}
+
+/// Asserts that the pruned score is within 1% of the exact one and returns the ratio on the
+/// problem's scale. Scores can be negative or near zero, so the gap is taken relative to the
+/// exact score or, near zero, one below-threshold penalty; where the exact score is positive
+/// the plain ratio must reach 0.99 too.
+fn assert_within_1_percent(seed: u64, pruned: f64, exact: f64) -> f64 {
+    let scale = exact.abs().max(10.0);
+    let ratio = 1.0 - (exact - pruned) / scale;
+    assert!(
+        ratio >= 0.99,
+        "seed {seed}: pruned {pruned} exact {exact} ({ratio})"
+    );
+    if exact > 0.0 {
+        assert!(
+            pruned >= 0.99 * exact,
+            "seed {seed}: pruned {pruned} exact {exact}"
+        );
+    }
+    ratio
 }
 
 /// The paper's settings (threshold 1, no history penalty; T_H noise 0 or 0.05) on factors of
@@ -309,21 +310,7 @@ fn pruned_reaches_99_percent_of_exact_at_the_papers_settings_on_larger_factors()
         let pruned = InfoPlanner::new(PlanMode::default())
             .plan(&problem(&i, &i.score))
             .unwrap();
-        let scale = exact.score.abs().max(10.0);
-        assert!(
-            exact.score - pruned.score <= 0.01 * scale,
-            "seed {seed}: pruned {} exact {}",
-            pruned.score,
-            exact.score
-        );
-        if exact.score > 0.0 {
-            assert!(
-                pruned.score >= 0.99 * exact.score,
-                "seed {seed}: pruned {} exact {}",
-                pruned.score,
-                exact.score
-            );
-        }
+        assert_within_1_percent(seed, pruned.score, exact.score);
         checked += 1;
     }
     assert!(
