@@ -191,7 +191,9 @@ fn run_trial_in<D: Domain>(
         skip_penalized: exp.skip_penalized,
     };
     let first_change = lc.changes.first().map_or(lc.episodes, |c| c.episode);
-    let by_type_from = (lc.decay_episodes.ceil() as usize).min(first_change.saturating_sub(1));
+    // The after-decay episodes, or the one before the change when the decay outlasts it.
+    let by_type_from = after_decay_window(lc.decay_episodes, first_change)
+        .map_or(first_change.saturating_sub(1), |[from, _]| from);
     let mut out = TrialOut {
         points: Vec::with_capacity(lc.episodes),
         logs: Vec::with_capacity(lc.episodes),
