@@ -165,8 +165,7 @@ pub fn run_episode_reported<D: Domain>(
         human,
         infos: &infos,
         actions: VecDeque::new(),
-        infos_ahead: VecDeque::new(),
-        window: VecDeque::new(),
+        ahead: VecDeque::new(),
         pending: VecDeque::new(),
     };
     let mut belief = domain.initial_belief();
@@ -229,10 +228,10 @@ pub fn run_episode_reported<D: Domain>(
         // explored information) on the same step needs no plan of its own.
         let reason = if domain.violates(&predicted, &outcome.observation) && !domain.is_done() {
             Some(Reason::Observation)
-        } else if plans.infos_ahead.is_empty() && !plans.pending.is_empty() {
+        } else if plans.ahead.is_empty() && !plans.pending.is_empty() {
             // The information window is used up: plan the next one from B_H now.
             Some(Reason::Horizon)
-        } else if stale && !plans.infos_ahead.is_empty() {
+        } else if stale && !plans.ahead.is_empty() {
             Some(Reason::Explored)
         } else {
             None
@@ -405,9 +404,8 @@ struct Plans<'a, D: Domain> {
     human: &'a Human<'a>,
     infos: &'a InfoSpace,
     actions: VecDeque<D::Action>,
-    infos_ahead: VecDeque<Option<usize>>,
-    /// τ_{B_A} of the steps `infos_ahead` plans, in step.
-    window: VecDeque<FactoredBelief>,
+    /// The window's steps still ahead: each one's planned information and τ_{B_A} belief.
+    ahead: VecDeque<(Option<usize>, FactoredBelief)>,
     pending: VecDeque<FactoredBelief>,
 }
 
@@ -426,7 +424,7 @@ impl<D: Domain> Plans<'_, D> {
         let started = Instant::now();
         if reason == Reason::Explored {
             // The window's remaining steps go back in front of the beliefs after it.
-            while let Some(b) = self.window.pop_back() {
+            while let Some((_, b)) = self.ahead.pop_back() {
                 self.pending.push_front(b);
             }
         } else if reason != Reason::Horizon {
@@ -471,14 +469,12 @@ impl<D: Domain> Plans<'_, D> {
             stats: info_plan.stats,
             runtime_s,
         });
-        self.infos_ahead = info_plan.infos.into();
-        self.window = trajectory.into();
+        self.ahead = info_plan.infos.into_iter().zip(trajectory).collect();
         Ok(())
     }
 
     /// The planned information of the step now, leaving the rest of the window.
     fn next_info(&mut self) -> Option<usize> {
-        self.window.pop_front();
-        self.infos_ahead.pop_front().flatten()
+        self.ahead.pop_front().and_then(|(info, _)| info)
     }
 }
