@@ -159,10 +159,11 @@ fn runner_episode_terminates(config: &ZonesConfig, seed: u64, step_cap: usize) -
     .terminated
 }
 
-/// Seeds whose episodes once searched forever (`infogive run experiments/table1-zones.toml`,
-/// N = 10, M = 10): an object sat where only two poses see it and no particle covered that
-/// spot, so the greedy search never looked there. Re-seeding a few particles on every
-/// resample after negative evidence (`inject_fraction`) makes the agent look.
+/// Seeds whose episodes search forever without exploration (N = 10, M = 10, found by
+/// scanning seeds 0..300 with `inject_fraction = 0`; the first Table 1 run met the same
+/// failure): an object sits where few poses see it and no particle covers that spot, so
+/// the greedy search never looks there. Re-seeding a few particles on every resample after
+/// negative evidence (`inject_fraction`) makes the agent look.
 #[test]
 fn an_object_no_particle_covers_is_still_found() {
     let c = ZonesConfig {
@@ -170,11 +171,7 @@ fn an_object_no_particle_covers_is_still_found() {
         n_objects: 10,
         ..ZonesConfig::default()
     };
-    for seed in [
-        4159361490653134604,
-        17254954658842819539,
-        1511874353946891778,
-    ] {
+    for seed in [14, 44, 55, 67] {
         assert!(
             runner_episode_terminates(&c, seed, 600),
             "seed {seed}: not done after 600 steps"
@@ -185,7 +182,80 @@ fn an_object_no_particle_covers_is_still_found() {
         ..c
     };
     assert!(
-        !runner_episode_terminates(&without, 4159361490653134604, 600),
+        !runner_episode_terminates(&without, 14, 600),
         "the case no longer needs exploration: pick another seed"
     );
+}
+
+/// Records, per episode, whether information was given before the agent's first `Detect`.
+#[derive(Default)]
+struct InfoBeforeDetect {
+    detected: bool,
+    told_before: Vec<usize>,
+    steps_before: usize,
+}
+
+impl Observer for InfoBeforeDetect {
+    fn step(&mut self, r: &infogive_core::observer::StepRecord<'_>) {
+        // The information of a Detect step is chosen after its observation.
+        self.detected |= r.action.starts_with("Detect");
+        if !self.detected {
+            self.steps_before += 1;
+            if r.info.is_some() {
+                self.told_before.push(r.t);
+            }
+        }
+    }
+}
+
+/// Until its first `Detect` the agent has observed nothing, so its belief is the human's
+/// (both uniform over the zones) and it has nothing to tell, whatever f: with particles
+/// drawn without stratification, the zones' sampling noise (about ±0.03 at 200 particles)
+/// scored above the threshold and the agent told it in 67 of 100 episodes (f = identity).
+#[test]
+fn nothing_is_told_before_the_first_detect() {
+    let config = ZonesConfig::default();
+    let n = config.n_zones;
+    let w: Vec<f64> = (0..n)
+        .map(|z| [100.0, 50.0, 10.0, 10.0, 1.0][z % 5])
+        .collect();
+    let start = FactoredBelief::uniform(Layout::uniform(config.n_objects, n).unwrap());
+    let forward = SymmetricNoise::new(0.0).unwrap();
+    for f in [GainFn::Identity, GainFn::Square, GainFn::Log] {
+        let score = EntropyScore::new(
+            Weights::repeated(&w, config.n_objects).unwrap(),
+            ScoreParams {
+                f,
+                ..ScoreParams::default()
+            },
+        )
+        .unwrap();
+        let human = Human {
+            forward: &forward,
+            score: &score,
+            start: &start,
+        };
+        let mut observer = InfoBeforeDetect::default();
+        for seed in 0..12 {
+            let mut d = ZonesDomain::new(config.clone(), seed).unwrap();
+            observer.detected = false;
+            run_episode(
+                &mut d,
+                &human,
+                &mut KnownScore(&score),
+                &EpisodeConfig::default(),
+                &mut observer,
+            )
+            .unwrap();
+        }
+        assert!(
+            observer.steps_before >= 12,
+            "{f:?}: no step before a Detect"
+        );
+        assert!(
+            observer.told_before.is_empty(),
+            "{f:?}: information given before any Detect at steps {:?}",
+            observer.told_before
+        );
+    }
 }

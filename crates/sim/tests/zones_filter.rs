@@ -24,30 +24,46 @@ fn step(d: &mut ZonesDomain, b: &ZonesBelief, a: ZonesAction) -> (ZonesBelief, Z
     (nb, out.observation)
 }
 
+/// The agent starts where the human does (§6.2: both beliefs uniform): every zone holds
+/// exactly 1/N of each object's mass, whatever N and the particle count, and the particles
+/// are spread over each table top rather than stacked.
 #[test]
 fn initial_belief_is_uniform_over_zones() {
-    let c = ZonesConfig {
-        n_zones: 4,
-        n_objects: 3,
-        particles_per_object: 4000,
-        ..ZonesConfig::default()
-    };
-    let mut d = ZonesDomain::new(c, 1).unwrap();
-    let b = d.initial_belief();
-    assert!(b.is_normalized());
-    let h = d.human_facing(&b);
-    assert_eq!(h.num_factors(), 3);
-    for o in 0..3 {
-        for &m in h.factor(o) {
-            assert!((m - 0.25).abs() < 0.03, "{m}");
-        }
-        // Every particle is on a table top, at resting height.
-        let ps = b.particles(o);
-        for i in 0..ps.xs.len() {
-            assert_eq!(
-                d.scene().zone_of(ps.xs[i], ps.ys[i], 1e-9),
-                Some(ps.zones[i] as usize)
-            );
+    for (n_zones, particles) in [(4, 4000), (5, 200), (7, 200), (10, 201)] {
+        let c = ZonesConfig {
+            n_zones,
+            n_objects: 3,
+            particles_per_object: particles,
+            ..ZonesConfig::default()
+        };
+        let mut d = ZonesDomain::new(c, 1).unwrap();
+        let b = d.initial_belief();
+        assert!(b.is_normalized());
+        let h = d.human_facing(&b);
+        assert_eq!(h.num_factors(), 3);
+        let uniform = 1.0 / n_zones as f64;
+        for o in 0..3 {
+            for &m in h.factor(o) {
+                assert!((m - uniform).abs() < 1e-12, "N = {n_zones}: zone mass {m}");
+            }
+            let ps = b.particles(o);
+            for i in 0..ps.xs.len() {
+                // Every particle is on a table top, at resting height.
+                assert_eq!(
+                    d.scene().zone_of(ps.xs[i], ps.ys[i], 1e-9),
+                    Some(ps.zones[i] as usize)
+                );
+            }
+            for zone in 0..n_zones {
+                let on: Vec<usize> = (0..ps.xs.len())
+                    .filter(|&i| ps.zones[i] as usize == zone)
+                    .collect();
+                let distinct = on
+                    .iter()
+                    .map(|&i| (ps.xs[i].to_bits(), ps.ys[i].to_bits()))
+                    .collect::<std::collections::HashSet<_>>();
+                assert_eq!(distinct.len(), on.len(), "N = {n_zones}: stacked particles");
+            }
         }
     }
 }

@@ -173,11 +173,21 @@ impl ZonesBelief {
             history_depth_bytes: 0,
             cache: ObjectCache::new(n_objects, scene.n_zones()),
         };
-        for _ in 0..total {
-            let (zone, x, y) = scene.sample_uniform(rng);
-            b.xs.push(x);
-            b.ys.push(y);
-            b.zones.push(zone as u16);
+        // Stratified over the tables, so that every zone starts with mass 1/N exactly as the
+        // human's belief does: a plain uniform draw leaves each zone's mass off by its
+        // sampling noise (about ±0.03 with 200 particles and 5 tables), which the agent would
+        // tell the human as if it had observed something.
+        let n_zones = scene.n_zones();
+        let per_zone = |zone: usize| (n - zone).div_ceil(n_zones);
+        for o in 0..n_objects {
+            for j in 0..n {
+                let zone = j % n_zones;
+                let (x, y) = scene.sample_on_table(zone, rng);
+                b.xs.push(x);
+                b.ys.push(y);
+                b.zones.push(zone as u16);
+                b.weights[o * n + j] = 1.0 / (n_zones * per_zone(zone)) as f64;
+            }
         }
         b
     }

@@ -429,11 +429,16 @@ impl Scene {
     /// same area, so: a table uniformly, then a point uniformly on it). Returns (zone, x, y).
     pub fn sample_uniform<R: rand::Rng + ?Sized>(&self, rng: &mut R) -> (usize, f64, f64) {
         let zone = rng.random_range(0..self.tables.len());
+        let (x, y) = self.sample_on_table(zone, rng);
+        (zone, x, y)
+    }
+
+    /// A point drawn uniformly over table `zone`'s support region: (x, y).
+    pub fn sample_on_table<R: rand::Rng + ?Sized>(&self, zone: usize, rng: &mut R) -> (f64, f64) {
         let [su, sv] = self.support_half_m;
         let u = rng.random_range(-su..=su);
         let v = rng.random_range(-sv..=sv);
-        let (x, y) = self.frames[zone].to_world(u, v);
-        (zone, x, y)
+        self.frames[zone].to_world(u, v)
     }
 
     /// (x, y) in the coordinates of the table of frame `t`, and that point clamped onto its
