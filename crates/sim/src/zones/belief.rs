@@ -9,7 +9,11 @@
 //! centre can be), z being the resting centre height. All particles live in flat arrays
 //! (`xs`, `ys`, `zs`, `weights`, `zones`), object o owning the slice `o·n .. (o+1)·n`.
 //! Weights are normalized per object. At the start every object's particles are uniform over
-//! the table tops (a table uniformly, since all have the same area, then a point uniformly).
+//! the table tops, stratified by table: particle j goes on table j mod N (all tables have the
+//! same area), at a point uniform over its top, and weighs 1/(N · the table's count), so
+//! every zone's mass is exactly 1/N, the human's starting belief (§6.2: both start
+//! uniform). Drawn without strata, the zones' masses would differ from 1/N by their sampling
+//! noise, and the agent would tell that noise as if it had observed it.
 //!
 
 use crate::zones::observation::DepthImage;
@@ -156,7 +160,8 @@ pub struct ObjectEstimate {
 }
 
 impl ZonesBelief {
-    /// The initial belief: at home (pose 0), `n` particles per object uniform over the tables.
+    /// The initial belief: at home (pose 0), `n` particles per object uniform over the tables,
+    /// stratified by table (module docs).
     pub fn uniform(scene: &Scene, n_objects: usize, n: usize, rng: &mut ChaCha8Rng) -> Self {
         let total = n_objects * n;
         let mut b = Self {
@@ -173,10 +178,7 @@ impl ZonesBelief {
             history_depth_bytes: 0,
             cache: ObjectCache::new(n_objects, scene.n_zones()),
         };
-        // Stratified over the tables, so that every zone starts with mass 1/N exactly as the
-        // human's belief does: a plain uniform draw leaves each zone's mass off by its
-        // sampling noise (about ±0.03 with 200 particles and 5 tables), which the agent would
-        // tell the human as if it had observed something.
+        // Stratified by table (module docs): every zone starts at exactly the human's 1/N.
         let n_zones = scene.n_zones();
         let per_zone = |zone: usize| (n - zone).div_ceil(n_zones);
         for o in 0..n_objects {
