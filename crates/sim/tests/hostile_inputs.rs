@@ -74,6 +74,29 @@ fn a_zero_drop_height_is_out_of_range_rather_than_a_placement_that_always_fails(
     assert!(ZonesDomain::new(least, 3).is_ok());
 }
 
+/// The start puts particles on every table in turn (a stratified start at exactly 1/N a
+/// zone), so fewer particles than tables cannot start uniform: a config error, not a belief
+/// whose weights sum to less than 1.
+#[test]
+fn fewer_particles_than_tables_is_a_config_error() {
+    let few = ZonesConfig {
+        n_zones: 16,
+        particles_per_object: 12,
+        ..ZonesConfig::default()
+    };
+    let err = few.validate().unwrap_err().to_string();
+    assert!(
+        err.contains("zones.particles_per_object") && err.contains("16..=100000"),
+        "{err}"
+    );
+    let enough = ZonesConfig {
+        particles_per_object: 16,
+        ..few
+    };
+    let mut d = ZonesDomain::new(enough, 3).unwrap();
+    assert!(d.initial_belief().is_normalized());
+}
+
 /// With the defaults' 0.4 m table depth and 0.025 m half size, a gap of 0.2 m leaves
 /// placement no room (0.2 − √2·0.025 − 0.2 < 0): once it passed validation and panicked
 /// sampling an empty range.

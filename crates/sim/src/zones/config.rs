@@ -367,10 +367,11 @@ impl ZonesConfig {
         )?;
         check_u("depth_pixels", self.depth_pixels, 2, 256)?;
         check_f("depth_tolerance_m", self.depth_tolerance_m, C(0.0), C(1.0))?;
+        // The start is stratified by table (`belief.rs`): every table needs a particle.
         check_u(
             "particles_per_object",
             self.particles_per_object,
-            10,
+            self.n_zones.max(10),
             100_000,
         )?;
         check_f(
