@@ -3,13 +3,14 @@
 use crate::belief::FactoredBelief;
 use crate::domain::Domain;
 use crate::domain::FactorSpec;
+use crate::entropy::weighted_entropy_of;
 use crate::error::{CoreError, Result};
-use crate::human::{ForwardModel, try_human_update};
+use crate::human::{ForwardModel, jeffrey_update, try_human_update};
 use crate::info::InfoSpace;
 use crate::observer::{
     EpisodeStart, EpisodeSummary, Observer, PlanRecord, StepRecord, TrainRecord,
 };
-use crate::planner::{InfoPlanner, PlanMode, PlanProblem};
+use crate::planner::{InfoPlanner, PlanMode, PlanProblem, PlanStats};
 use crate::score::{Score, ScoreInput};
 use std::collections::VecDeque;
 use std::time::Instant;
@@ -167,6 +168,7 @@ pub fn run_episode_reported<D: Domain>(
         actions: VecDeque::new(),
         ahead: VecDeque::new(),
         pending: VecDeque::new(),
+        deferred: false,
     };
     let mut belief = domain.initial_belief();
     let mut human_belief = human.start.clone();
@@ -228,7 +230,7 @@ pub fn run_episode_reported<D: Domain>(
         // explored information) on the same step needs no plan of its own.
         let reason = if domain.violates(&predicted, &outcome.observation) && !domain.is_done() {
             Some(Reason::Observation)
-        } else if plans.ahead.is_empty() && !plans.pending.is_empty() {
+        } else if plans.ahead.is_empty() && (!plans.pending.is_empty() || plans.deferred) {
             // The information window is used up: plan the next one from B_H now.
             Some(Reason::Horizon)
         } else if stale && !plans.ahead.is_empty() {
@@ -407,6 +409,9 @@ struct Plans<'a, D: Domain> {
     /// The window's steps still ahead: each one's planned information and τ_{B_A} belief.
     ahead: VecDeque<(Option<usize>, FactoredBelief)>,
     pending: VecDeque<FactoredBelief>,
+    /// The window was deferred: τ is predicted when it is next planned, from the belief
+    /// then, over what is left of the acting plan.
+    deferred: bool,
 }
 
 impl<D: Domain> Plans<'_, D> {
@@ -422,24 +427,48 @@ impl<D: Domain> Plans<'_, D> {
         observer: &mut dyn Observer,
     ) -> Result<()> {
         let started = Instant::now();
+        let deferred = std::mem::take(&mut self.deferred);
         if reason == Reason::Explored {
             // The window's remaining steps go back in front of the beliefs after it.
             while let Some((_, b)) = self.ahead.pop_back() {
                 self.pending.push_front(b);
             }
-        } else if reason != Reason::Horizon {
-            let plan = domain.plan_actions(belief);
-            self.pending.clear();
-            if reason == Reason::Observation {
-                self.pending.push_back(domain.human_facing(belief));
+        } else if reason != Reason::Horizon || deferred {
+            if reason != Reason::Horizon {
+                self.actions = domain.plan_actions(belief).into();
             }
+            // τ starts with the step now when the belief already holds its observation.
+            let now_observed = matches!(reason, Reason::Observation | Reason::Horizon);
+            self.pending.clear();
             let mut b = belief.clone();
-            for a in &plan {
+            let mut actions = self.actions.iter();
+            let first = if now_observed {
+                Some(domain.human_facing(belief))
+            } else {
+                actions.next().map(|a| {
+                    let o = domain.predict(&b, a);
+                    domain.update_in_place(&mut b, a, &o);
+                    domain.human_facing(&b)
+                })
+            };
+            if let Some(first) = first {
+                // Nothing can be told at this step: the window waits for the next one.
+                if actions.len() > 0 && self.forced_null(agent, now.human_belief, &first) {
+                    let null = agent.planning_score().score(&ScoreInput {
+                        before: now.human_belief.as_flat(),
+                        after: now.human_belief.as_flat(),
+                        given: false,
+                        previous_given: now.previous_given,
+                    });
+                    return self.defer(first, now, (reason, null), started, summary, observer);
+                }
+                self.pending.push_back(first);
+            }
+            for a in actions {
                 let o = domain.predict(&b, a);
                 domain.update_in_place(&mut b, a, &o);
                 self.pending.push_back(domain.human_facing(&b));
             }
-            self.actions = plan.into();
         }
         let window = match self.config.info_horizon {
             0 => self.pending.len(),
@@ -471,6 +500,79 @@ impl<D: Domain> Plans<'_, D> {
         });
         self.ahead = info_plan.infos.into_iter().zip(trajectory).collect();
         Ok(())
+    }
+
+    /// Gives null at the step now without searching, and leaves τ and the window to the next
+    /// step: every information at this step scores below the threshold, so null is the only
+    /// candidate, and the human's belief the rest of the window starts from is the one the
+    /// next step will have anyway.
+    fn defer(
+        &mut self,
+        first: FactoredBelief,
+        now: Moment<'_>,
+        (reason, null_score): (Reason, f64),
+        started: Instant,
+        summary: &mut EpisodeSummary,
+        observer: &mut dyn Observer,
+    ) -> Result<()> {
+        self.deferred = true;
+        let trajectory = [first];
+        let planned_info = [None];
+        let runtime_s = started.elapsed().as_secs_f64();
+        summary.plan_runtime_s += runtime_s;
+        summary.plans += 1;
+        observer.plan(&PlanRecord {
+            t: now.t,
+            reason: reason.name(),
+            mode: self.config.mode.name(),
+            start_belief: now.human_belief,
+            agent_belief_trajectory: &trajectory,
+            planned_info: &planned_info,
+            planned_score: null_score,
+            stats: PlanStats::default(),
+            runtime_s,
+        });
+        let [first] = trajectory;
+        self.ahead = [(None, first)].into();
+        Ok(())
+    }
+
+    /// True when, with the penalized-information rule on, every information at the step
+    /// whose agent belief is `now` would gain less than the threshold from `human`, so that
+    /// null is the step's only candidate.
+    fn forced_null(
+        &self,
+        agent: &dyn InfoAgent,
+        human: &FactoredBelief,
+        now: &FactoredBelief,
+    ) -> bool {
+        let Some(es) = agent.planning_score().entropy_form() else {
+            return false;
+        };
+        if !self.config.skip_penalized {
+            return false;
+        }
+        let layout = human.layout();
+        let weights = es.weights();
+        let mut forwarded = human.clone();
+        self.human.forward.forward(&mut forwarded);
+        // gain = S(B_H) − S(T_H B_H) + S_k(T_H B_H) − S_k(after), on the informed factor k.
+        let base = es.entropy_flat(human.as_flat()) - es.entropy_flat(forwarded.as_flat());
+        let factor_entropy = |k: usize, p: &[f64]| {
+            weights.factor_weight(k) * weighted_entropy_of(p, weights.factor(k))
+        };
+        // A margin, so that a gain the search would round to the threshold is searched.
+        let below = es.params().threshold - 1e-9;
+        let mut after = Vec::new();
+        self.infos.iter().enumerate().all(|(j, info)| {
+            let q = info.marginal(now);
+            let k = info.factor;
+            let before_k = &forwarded.as_flat()[layout.range(k)];
+            after.clear();
+            after.extend_from_slice(before_k);
+            jeffrey_update(&mut after, self.infos.mask(j), q);
+            q.is_finite() && base + factor_entropy(k, before_k) - factor_entropy(k, &after) < below
+        })
     }
 
     /// The planned information of the step now, leaving the rest of the window.

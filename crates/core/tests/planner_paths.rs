@@ -676,3 +676,38 @@ fn a_fluent_and_its_complement_plan_as_one_information() {
         }
     }
 }
+
+/// The runner gives null without searching at a step where every information gains less
+/// than the threshold, and plans the window from the next step (`runner.rs`, the deferred
+/// window). That loses nothing: with the penalized-information rule on, the plan over a τ
+/// whose first step has nothing to tell (the agent's belief there is the human's) is null
+/// there and then the plan from the next step, in exact search and in the beam.
+#[test]
+fn a_first_step_with_nothing_to_tell_defers_the_rest_at_no_loss() {
+    for seed in 0..200 {
+        let mut i = filtered_instance(seed, 5);
+        i.trajectory.insert(0, i.start.clone());
+        let after_null = human_update(&i.forward, &i.start, None);
+        for mode in [EXACT, PlanMode::default()] {
+            let whole = InfoPlanner::new(mode)
+                .with_penalized_skip(true)
+                .plan(&problem(&i, &i.score))
+                .unwrap();
+            let rest = InfoPlanner::new(mode)
+                .with_penalized_skip(true)
+                .plan(&PlanProblem {
+                    start: &after_null,
+                    trajectory: &i.trajectory[1..],
+                    ..problem(&i, &i.score)
+                })
+                .unwrap();
+            assert_eq!(whole.infos[0], None, "seed {seed}, {mode:?}");
+            let expected = i.score.params().null + rest.score;
+            assert!(
+                (whole.score - expected).abs() <= 1e-9 * expected.abs().max(1.0),
+                "seed {seed}, {mode:?}: {} against {expected}",
+                whole.score
+            );
+        }
+    }
+}

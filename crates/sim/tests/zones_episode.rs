@@ -171,7 +171,7 @@ fn an_object_no_particle_covers_is_still_found() {
         n_objects: 10,
         ..ZonesConfig::default()
     };
-    for seed in [14, 44, 55, 67] {
+    for seed in [33, 44, 101, 114] {
         assert!(
             runner_episode_terminates(&c, seed, 600),
             "seed {seed}: not done after 600 steps"
@@ -182,7 +182,7 @@ fn an_object_no_particle_covers_is_still_found() {
         ..c
     };
     assert!(
-        !runner_episode_terminates(&without, 14, 600),
+        !runner_episode_terminates(&without, 33, 600),
         "the case no longer needs exploration: pick another seed"
     );
 }
@@ -258,4 +258,124 @@ fn nothing_is_told_before_the_first_detect() {
             observer.told_before
         );
     }
+}
+
+/// Plan records and steps in order: (t, searched, planned informations) and (t, info).
+#[derive(Default)]
+struct Windows {
+    events: Vec<Event>,
+}
+
+enum Event {
+    Plan {
+        t: usize,
+        reason: String,
+        searched: bool,
+        window: usize,
+    },
+    Step {
+        t: usize,
+        action: String,
+        told: bool,
+    },
+}
+
+impl Observer for Windows {
+    fn plan(&mut self, r: &infogive_core::observer::PlanRecord<'_>) {
+        self.events.push(Event::Plan {
+            t: r.t,
+            reason: r.reason.to_owned(),
+            searched: r.stats.nodes > 0,
+            window: r.planned_info.len(),
+        });
+    }
+    fn step(&mut self, r: &infogive_core::observer::StepRecord<'_>) {
+        self.events.push(Event::Step {
+            t: r.t,
+            action: r.action.to_owned(),
+            told: r.info.is_some(),
+        });
+    }
+}
+
+/// A step at which nothing can be told (every information under the threshold) is given null
+/// without a search, and the window is planned at a later step: the start plan of every
+/// episode that begins with a `Move` (the agent's belief is still the human's), and every
+/// information given comes from a searched plan.
+#[test]
+fn a_step_with_nothing_to_tell_defers_its_window() {
+    let config = ZonesConfig::default();
+    let n = config.n_zones;
+    let w: Vec<f64> = (0..n)
+        .map(|z| [100.0, 50.0, 10.0, 10.0, 1.0][z % 5])
+        .collect();
+    let start = FactoredBelief::uniform(Layout::uniform(config.n_objects, n).unwrap());
+    let forward = SymmetricNoise::new(0.0).unwrap();
+    let score = EntropyScore::new(
+        Weights::repeated(&w, config.n_objects).unwrap(),
+        ScoreParams::default(),
+    )
+    .unwrap();
+    let human = Human {
+        forward: &forward,
+        score: &score,
+        start: &start,
+    };
+    let (mut deferred_starts, mut horizons_after_deferral) = (0, 0);
+    for seed in 0..12 {
+        let mut d = ZonesDomain::new(config.clone(), seed).unwrap();
+        let mut w = Windows::default();
+        run_episode(
+            &mut d,
+            &human,
+            &mut KnownScore(&score),
+            &EpisodeConfig::default(),
+            &mut w,
+        )
+        .unwrap();
+        let first_action = w.events.iter().find_map(|e| match e {
+            Event::Step { action, .. } => Some(action.clone()),
+            Event::Plan { .. } => None,
+        });
+        // (searched, the step it was made at) of the plan in force.
+        let mut in_force: Option<(bool, usize)> = None;
+        for e in &w.events {
+            match e {
+                Event::Plan {
+                    t,
+                    reason,
+                    searched,
+                    window,
+                } => {
+                    if reason == "start" && !first_action.as_deref().unwrap().starts_with("Detect")
+                    {
+                        assert!(!searched, "seed {seed}: the start plan searched");
+                        deferred_starts += 1;
+                    }
+                    if !searched {
+                        assert_eq!(*window, 1, "seed {seed}: a deferred window of {window}");
+                    }
+                    if reason == "horizon" && in_force.is_some_and(|(s, _)| !s) {
+                        horizons_after_deferral += 1;
+                    }
+                    in_force = Some((*searched, *t));
+                }
+                Event::Step { t, told, .. } => {
+                    let (searched, at) = in_force.expect("a plan before the first step");
+                    if !searched {
+                        assert_eq!(at, *t, "seed {seed}: a deferred window outlived its step");
+                        assert!(!told, "seed {seed}: told at {t} without a search");
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        deferred_starts >= 6,
+        "{deferred_starts} deferred starts in 12"
+    );
+    assert!(
+        horizons_after_deferral > 0,
+        "no deferred window was planned at its next step"
+    );
 }
