@@ -10,7 +10,7 @@ use crate::info::InfoSpace;
 use crate::observer::{
     EpisodeStart, EpisodeSummary, Observer, PlanRecord, StepRecord, TrainRecord,
 };
-use crate::planner::{InfoPlanner, PlanMode, PlanProblem, PlanStats};
+use crate::planner::{InfoPlan, InfoPlanner, PlanMode, PlanProblem, PlanStats};
 use crate::score::{Score, ScoreInput};
 use std::collections::VecDeque;
 use std::time::Instant;
@@ -454,20 +454,16 @@ impl<D: Domain> Plans<'_, D> {
             if let Some(first) = first {
                 // Nothing can be told at this step: the window waits for the next one.
                 if actions.len() > 0 && self.forced_null(agent, now.human_belief, &first) {
-                    let null = agent.planning_score().score(&ScoreInput {
-                        before: now.human_belief.as_flat(),
-                        after: now.human_belief.as_flat(),
-                        given: false,
-                        previous_given: now.previous_given,
-                    });
-                    return self.defer(first, now, (reason, null), started, summary, observer);
+                    self.deferred = true;
                 }
                 self.pending.push_back(first);
             }
-            for a in actions {
-                let o = domain.predict(&b, a);
-                domain.update_in_place(&mut b, a, &o);
-                self.pending.push_back(domain.human_facing(&b));
+            if !self.deferred {
+                for a in actions {
+                    let o = domain.predict(&b, a);
+                    domain.update_in_place(&mut b, a, &o);
+                    self.pending.push_back(domain.human_facing(&b));
+                }
             }
         }
         let window = match self.config.info_horizon {
@@ -483,7 +479,22 @@ impl<D: Domain> Plans<'_, D> {
             infos: self.infos,
             previous_given: now.previous_given,
         };
-        let info_plan = self.planner.plan(&problem)?;
+        let info_plan = if self.deferred {
+            // Null is the step's only candidate: the plan of a one-step window, unsearched.
+            let null = ScoreInput {
+                before: now.human_belief.as_flat(),
+                after: now.human_belief.as_flat(),
+                given: false,
+                previous_given: now.previous_given,
+            };
+            InfoPlan {
+                infos: vec![None],
+                score: agent.planning_score().score(&null),
+                stats: PlanStats::default(),
+            }
+        } else {
+            self.planner.plan(&problem)?
+        };
         let runtime_s = started.elapsed().as_secs_f64();
         summary.plan_runtime_s += runtime_s;
         summary.plans += 1;
@@ -499,41 +510,6 @@ impl<D: Domain> Plans<'_, D> {
             runtime_s,
         });
         self.ahead = info_plan.infos.into_iter().zip(trajectory).collect();
-        Ok(())
-    }
-
-    /// Gives null at the step now without searching, and leaves τ and the window to the next
-    /// step: every information at this step scores below the threshold, so null is the only
-    /// candidate, and the human's belief the rest of the window starts from is the one the
-    /// next step will have anyway.
-    fn defer(
-        &mut self,
-        first: FactoredBelief,
-        now: Moment<'_>,
-        (reason, null_score): (Reason, f64),
-        started: Instant,
-        summary: &mut EpisodeSummary,
-        observer: &mut dyn Observer,
-    ) -> Result<()> {
-        self.deferred = true;
-        let trajectory = [first];
-        let planned_info = [None];
-        let runtime_s = started.elapsed().as_secs_f64();
-        summary.plan_runtime_s += runtime_s;
-        summary.plans += 1;
-        observer.plan(&PlanRecord {
-            t: now.t,
-            reason: reason.name(),
-            mode: self.config.mode.name(),
-            start_belief: now.human_belief,
-            agent_belief_trajectory: &trajectory,
-            planned_info: &planned_info,
-            planned_score: null_score,
-            stats: PlanStats::default(),
-            runtime_s,
-        });
-        let [first] = trajectory;
-        self.ahead = [(None, first)].into();
         Ok(())
     }
 

@@ -123,40 +123,70 @@ fn full_episodes_recover_every_object_n10_m10() {
     }
 }
 
+/// The Table 1 human for `config` (the zone weights of docs/RESULTS.md, f, the default
+/// threshold), and one episode of seed `seed` played against it by the planning agent.
+struct TableHuman {
+    start: FactoredBelief,
+    forward: SymmetricNoise,
+    score: EntropyScore,
+}
+
+impl TableHuman {
+    fn new(config: &ZonesConfig, f: GainFn) -> Self {
+        let w: Vec<f64> = (0..config.n_zones)
+            .map(|z| [100.0, 50.0, 10.0, 10.0, 1.0][z % 5])
+            .collect();
+        Self {
+            start: FactoredBelief::uniform(
+                Layout::uniform(config.n_objects, config.n_zones).unwrap(),
+            ),
+            forward: SymmetricNoise::new(0.0).unwrap(),
+            score: EntropyScore::new(
+                Weights::repeated(&w, config.n_objects).unwrap(),
+                ScoreParams {
+                    f,
+                    ..ScoreParams::default()
+                },
+            )
+            .unwrap(),
+        }
+    }
+
+    fn play(
+        &self,
+        config: &ZonesConfig,
+        seed: u64,
+        episode: &EpisodeConfig,
+        observer: &mut dyn Observer,
+    ) -> EpisodeSummary {
+        let human = Human {
+            forward: &self.forward,
+            score: &self.score,
+            start: &self.start,
+        };
+        let mut d = ZonesDomain::new(config.clone(), seed).unwrap();
+        run_episode(
+            &mut d,
+            &human,
+            &mut KnownScore(&self.score),
+            episode,
+            observer,
+        )
+        .unwrap()
+    }
+}
+
 /// One episode through core's runner, as `infogive run` plays it (f = identity, the
 /// Table 1 weights): true when every object was recovered within `step_cap` steps.
 fn runner_episode_terminates(config: &ZonesConfig, seed: u64, step_cap: usize) -> bool {
-    let mut d = ZonesDomain::new(config.clone(), seed).unwrap();
-    let n = config.n_zones;
-    let w: Vec<f64> = (0..n)
-        .map(|z| [100.0, 50.0, 10.0, 10.0, 1.0][z % 5])
-        .collect();
-    let start = FactoredBelief::uniform(Layout::uniform(config.n_objects, n).unwrap());
-    let forward = SymmetricNoise::new(0.0).unwrap();
-    let score = EntropyScore::new(
-        Weights::repeated(&w, config.n_objects).unwrap(),
-        ScoreParams::default(),
-    )
-    .unwrap();
-    let human = Human {
-        forward: &forward,
-        score: &score,
-        start: &start,
-    };
     let episode = EpisodeConfig {
         step_cap,
         mode: PlanMode::Pruned { beam_width: 16 },
         ..EpisodeConfig::default()
     };
-    run_episode(
-        &mut d,
-        &human,
-        &mut KnownScore(&score),
-        &episode,
-        &mut NoObserver,
-    )
-    .unwrap()
-    .terminated
+    TableHuman::new(config, GainFn::Identity)
+        .play(config, seed, &episode, &mut NoObserver)
+        .terminated
 }
 
 /// Seeds whose episodes search forever without exploration (N = 10, M = 10, found by
@@ -215,38 +245,12 @@ impl Observer for InfoBeforeDetect {
 #[test]
 fn nothing_is_told_before_the_first_detect() {
     let config = ZonesConfig::default();
-    let n = config.n_zones;
-    let w: Vec<f64> = (0..n)
-        .map(|z| [100.0, 50.0, 10.0, 10.0, 1.0][z % 5])
-        .collect();
-    let start = FactoredBelief::uniform(Layout::uniform(config.n_objects, n).unwrap());
-    let forward = SymmetricNoise::new(0.0).unwrap();
     for f in [GainFn::Identity, GainFn::Square, GainFn::Log] {
-        let score = EntropyScore::new(
-            Weights::repeated(&w, config.n_objects).unwrap(),
-            ScoreParams {
-                f,
-                ..ScoreParams::default()
-            },
-        )
-        .unwrap();
-        let human = Human {
-            forward: &forward,
-            score: &score,
-            start: &start,
-        };
+        let human = TableHuman::new(&config, f);
         let mut observer = InfoBeforeDetect::default();
         for seed in 0..12 {
-            let mut d = ZonesDomain::new(config.clone(), seed).unwrap();
             observer.detected = false;
-            run_episode(
-                &mut d,
-                &human,
-                &mut KnownScore(&score),
-                &EpisodeConfig::default(),
-                &mut observer,
-            )
-            .unwrap();
+            human.play(&config, seed, &EpisodeConfig::default(), &mut observer);
         }
         assert!(
             observer.steps_before >= 12,
@@ -305,34 +309,11 @@ impl Observer for Windows {
 #[test]
 fn a_step_with_nothing_to_tell_defers_its_window() {
     let config = ZonesConfig::default();
-    let n = config.n_zones;
-    let w: Vec<f64> = (0..n)
-        .map(|z| [100.0, 50.0, 10.0, 10.0, 1.0][z % 5])
-        .collect();
-    let start = FactoredBelief::uniform(Layout::uniform(config.n_objects, n).unwrap());
-    let forward = SymmetricNoise::new(0.0).unwrap();
-    let score = EntropyScore::new(
-        Weights::repeated(&w, config.n_objects).unwrap(),
-        ScoreParams::default(),
-    )
-    .unwrap();
-    let human = Human {
-        forward: &forward,
-        score: &score,
-        start: &start,
-    };
+    let human = TableHuman::new(&config, GainFn::Identity);
     let (mut deferred_starts, mut horizons_after_deferral) = (0, 0);
     for seed in 0..12 {
-        let mut d = ZonesDomain::new(config.clone(), seed).unwrap();
         let mut w = Windows::default();
-        run_episode(
-            &mut d,
-            &human,
-            &mut KnownScore(&score),
-            &EpisodeConfig::default(),
-            &mut w,
-        )
-        .unwrap();
+        human.play(&config, seed, &EpisodeConfig::default(), &mut w);
         let first_action = w.events.iter().find_map(|e| match e {
             Event::Step { action, .. } => Some(action.clone()),
             Event::Plan { .. } => None,
