@@ -18,13 +18,16 @@ pub struct EpisodeStart<'a> {
     pub human_belief: &'a FactoredBelief,
 }
 
-/// Sent at every (re)plan.
+/// Sent at every (re)plan. A step with nothing to tell (the deferred window,
+/// docs/ARCHITECTURE.md) sends a plan of that one step, unsearched: `planned_info` is
+/// `[None]`, `planned_score` the null score and `stats` all zero but `runtime_s`.
 #[derive(Debug, Clone, Copy)]
 pub struct PlanRecord<'a> {
     /// The timestep the plan starts at.
     pub t: usize,
     /// Why the agent planned: `start`, `observation` (a violated determinization),
-    /// `exhausted` (the acting plan ran out), `horizon` (the information window ran out) or
+    /// `exhausted` (the acting plan ran out), `horizon` (the information window ran out, or
+    /// a deferred one is planned) or
     /// `explored` (the last step gave another information than the plan's).
     pub reason: &'static str,
     /// `exact` or `pruned`.
@@ -104,7 +107,7 @@ pub struct EpisodeSummary {
     pub info_per_step: f64,
     /// Wall-clock planning time over the episode.
     pub plan_runtime_s: f64,
-    /// Number of (re)plans.
+    /// Number of (re)plans, the unsearched plans of deferred windows included.
     pub plans: usize,
     /// True when the domain reached a terminal state (false: step cap or stuck).
     pub terminated: bool,

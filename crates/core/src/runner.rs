@@ -360,7 +360,9 @@ enum Reason {
     Observation,
     /// The acting plan ran out before the episode ended.
     Exhausted,
-    /// The information window ran out: only the information plan is redone.
+    /// The information window ran out: only the information plan is redone. After a
+    /// deferred window, τ is predicted afresh from the belief now over the rest of the
+    /// acting plan.
     Horizon,
     /// The agent gave another information than the plan's (ε-greedy exploration): the
     /// rest of the window assumed the plan's, so the information plan is redone from the
@@ -530,6 +532,10 @@ impl<D: Domain> Plans<'_, D> {
         }
         let layout = human.layout();
         let weights = es.weights();
+        // Inputs that do not fit are not judged here: the planner reports them as errors.
+        if weights.layout() != layout || now.layout() != layout {
+            return false;
+        }
         let mut forwarded = human.clone();
         self.human.forward.forward(&mut forwarded);
         // gain = S(B_H) − S(T_H B_H) + S_k(T_H B_H) − S_k(after), on the informed factor k.
@@ -541,13 +547,21 @@ impl<D: Domain> Plans<'_, D> {
         let below = es.params().threshold - 1e-9;
         let mut after = Vec::new();
         self.infos.iter().enumerate().all(|(j, info)| {
+            let fits = info.check(layout, "information").is_ok()
+                && self.infos.mask(j).len() == layout.size(info.factor);
+            if !fits {
+                return false;
+            }
             let q = info.marginal(now);
+            if !q.is_finite() {
+                return false;
+            }
             let k = info.factor;
             let before_k = &forwarded.as_flat()[layout.range(k)];
             after.clear();
             after.extend_from_slice(before_k);
             jeffrey_update(&mut after, self.infos.mask(j), q);
-            q.is_finite() && base + factor_entropy(k, before_k) - factor_entropy(k, &after) < below
+            base + factor_entropy(k, before_k) - factor_entropy(k, &after) < below
         })
     }
 

@@ -4,6 +4,8 @@
 //! an endless stream of Detects.
 
 use infogive_core::domain::Domain;
+use infogive_core::observer::NoObserver;
+use infogive_core::prelude::*;
 use infogive_sim::gridworld::{GridAction, GridConfig, GridDomain};
 use infogive_sim::zones::belief::{MAX_EVIDENCE_DEPTH_BYTES, MAX_EVIDENCE_RECORDS};
 use infogive_sim::zones::{
@@ -208,4 +210,36 @@ fn a_grid_belief_of_another_domain_is_refused_by_name() {
     let foreign = small.initial_belief();
     let large = GridDomain::new(GridConfig::new(5, 1), 0).unwrap();
     large.human_facing(&foreign);
+}
+
+/// A planning score whose weights do not fit the domain is the planner's error, whatever
+/// the step: the runner's check for a step with nothing to tell (the deferred window) runs
+/// before the planner's input checks, and must not panic on it first.
+#[test]
+fn a_planning_score_on_another_layout_is_an_error_not_a_panic() {
+    let config = ZonesConfig {
+        n_objects: 3,
+        ..ZonesConfig::default()
+    };
+    let weights = |objects| Weights::repeated(&[100.0, 50.0, 10.0, 10.0, 1.0], objects).unwrap();
+    let truth = EntropyScore::new(weights(3), ScoreParams::default()).unwrap();
+    let planning = EntropyScore::new(weights(2), ScoreParams::default()).unwrap();
+    let start = FactoredBelief::uniform(Layout::uniform(3, 5).unwrap());
+    let forward = SymmetricNoise::new(0.0).unwrap();
+    let human = Human {
+        forward: &forward,
+        score: &truth,
+        start: &start,
+    };
+    let mut d = ZonesDomain::new(config, 2).unwrap();
+    let err = run_episode(
+        &mut d,
+        &human,
+        &mut KnownScore(&planning),
+        &EpisodeConfig::default(),
+        &mut NoObserver,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("do not match the weights"), "{err}");
 }
