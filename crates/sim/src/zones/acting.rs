@@ -140,12 +140,12 @@ impl Planner {
                 let point = [ps.xs[i], ps.ys[i], ps.zs[i]];
                 self.vis_start.push(self.vis_poses.len() as u32);
                 self.alive.push(w);
-                for &k in scene.view_poses_of_table(zone) {
-                    if scene.view.contains(&scene.poses[k as usize], point) {
+                scene
+                    .view_batch_of_table(zone)
+                    .for_each_inside(&scene.view, point, |k| {
                         self.vis_poses.push(k);
                         self.scores[k as usize] += w;
-                    }
-                }
+                    });
             }
         }
         self.vis_start.push(self.vis_poses.len() as u32);

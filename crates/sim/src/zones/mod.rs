@@ -24,6 +24,7 @@
 //! | [`belief`] | the agent's belief: a particle cloud per object |
 //! | [`particles`] | the particle filter that updates it |
 //! | `histogram` | particles by grid cell, for the filters' mode estimates |
+//! | `cone_batch` | one table's view cones, tested lane by lane |
 //! | [`acting`] | acting plan, predictions, violations |
 //! | [`domain`] | [`ZonesDomain`], the [`Domain`](infogive_core::domain::Domain) |
 //!
@@ -52,6 +53,7 @@
 
 pub mod acting;
 pub mod belief;
+mod cone_batch;
 pub mod config;
 pub mod domain;
 mod histogram;

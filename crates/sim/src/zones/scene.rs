@@ -17,6 +17,7 @@
 //! N = 5 (the minimum radius; neighbours 0.455 m apart) and 1.585 m for N = 10 (0.285 m).
 
 use crate::zones::ZonesError;
+use crate::zones::cone_batch::ConeBatch;
 use crate::zones::config::ZonesConfig;
 use crate::zones::poses::{self, SensorPose};
 use rand::RngExt;
@@ -266,9 +267,10 @@ pub struct Scene {
     pub view: Cone,
     /// The reachability cone.
     pub reach: Cone,
-    /// Per table, the poses whose view cone could reach some of it (a range test).
+    /// Per table, the poses whose view cone could reach some of it (a range test), as one
+    /// batch of cones, in pose order.
     #[serde(skip)]
-    pub(crate) table_view_poses: Vec<Vec<u16>>,
+    table_view_batches: Vec<ConeBatch>,
     /// Per cone (view, then reach), pose and table: whether the cone at the pose can reach
     /// some of the table (the same range test).
     #[serde(skip)]
@@ -330,13 +332,17 @@ impl Scene {
             }
         }
         let n_tables = tables.len();
-        let table_view_poses = (0..n_tables)
+        let table_view_poses: Vec<Vec<u16>> = (0..n_tables)
             .map(|t| {
                 (0..poses.len())
                     .filter(|&k| cone_tables[k * n_tables + t])
                     .map(|k| k as u16)
                     .collect()
             })
+            .collect();
+        let table_view_batches = table_view_poses
+            .iter()
+            .map(|which| ConeBatch::new(&poses, which))
             .collect();
         let frames: Vec<TableFrame> = tables.iter().map(TableFrame::of).collect();
         // Disjoint when the circles around the support regions are: a sufficient test.
@@ -356,7 +362,7 @@ impl Scene {
             poses,
             view,
             reach,
-            table_view_poses,
+            table_view_batches,
             cone_tables,
             frames,
             disjoint_supports,
@@ -383,10 +389,10 @@ impl Scene {
         self.cone_tables[(usize::from(reach) * self.poses.len() + pose) * n + table]
     }
 
-    /// The poses whose view cone can reach some part of table `table`.
+    /// The poses whose view cone can reach some part of table `table`, as one batch of cones.
     #[inline]
-    pub(crate) fn view_poses_of_table(&self, table: usize) -> &[u16] {
-        &self.table_view_poses[table]
+    pub(crate) fn view_batch_of_table(&self, table: usize) -> &ConeBatch {
+        &self.table_view_batches[table]
     }
 
     /// Every table point (object centre height) on an 11 × 11 grid over each table's support
