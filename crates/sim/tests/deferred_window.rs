@@ -106,49 +106,56 @@ fn audit<D: Domain>(
     (observer.deferred, observer.searched, observer.worst)
 }
 
-fn assert_audited(what: &str, (deferred, searched, worst): (usize, usize, f64), least: usize) {
-    assert!(
-        deferred >= least,
-        "{what}: only {deferred} deferred windows"
-    );
-    assert!(searched > 0, "{what}: nothing searched");
-    assert!(
-        worst < ScoreParams::default().threshold,
-        "{what}: deferred at a step where an information gains {worst}"
-    );
-}
-
-#[test]
-fn the_gridworld_defers_only_where_nothing_reaches_the_threshold() {
-    let w = [100.0, 10.0, 1.0, 1.0, 0.0];
-    let mut totals = (0, 0, f64::NEG_INFINITY);
-    for (seed, epsilon, random) in
-        (0..24).map(|s| (s, [0.0, 0.05, 0.1][s as usize % 3], s % 2 == 1))
-    {
-        for f in [GainFn::Identity, GainFn::Square, GainFn::Log] {
-            let mut d = GridDomain::new(GridConfig::new(4, 2), seed).unwrap();
-            let layout = Layout::new(
-                &d.factors()
-                    .iter()
-                    .map(|s| s.values.len())
-                    .collect::<Vec<_>>(),
-            )
-            .unwrap();
+/// Audits one episode per (seed, T_H noise, random start) and f, each domain from
+/// `domain(seed)`; asserts no deferral where an information reached the threshold, at least
+/// `least` deferrals in all, and some searched plans.
+fn audit_all<D: Domain>(
+    what: &str,
+    runs: impl Iterator<Item = (u64, f64, bool)>,
+    fs: &[GainFn],
+    w: &[f64],
+    least: usize,
+    mut domain: impl FnMut(u64) -> D,
+) {
+    let (mut deferred, mut searched) = (0, 0);
+    for (seed, epsilon, random) in runs {
+        for &f in fs {
+            let mut d = domain(seed);
+            let sizes: Vec<usize> = d.factors().iter().map(|s| s.values.len()).collect();
+            let layout = Layout::new(&sizes).unwrap();
             let start = if random {
                 random_start(&layout, seed)
             } else {
                 FactoredBelief::uniform(layout)
             };
-            let r = audit(&mut d, &w, epsilon, &start, f);
+            let (n, m, worst) = audit(&mut d, w, epsilon, &start, f);
             assert!(
-                r.2 < 1.0,
-                "seed {seed}, ε {epsilon}, {f:?}: a deferral at gain {}",
-                r.2
+                worst < ScoreParams::default().threshold,
+                "{what}, seed {seed}, ε {epsilon}, {f:?}: deferred where an information gains {worst}"
             );
-            totals = (totals.0 + r.0, totals.1 + r.1, totals.2.max(r.2));
+            deferred += n;
+            searched += m;
         }
     }
-    assert_audited("gridworld", totals, 10);
+    assert!(
+        deferred >= least,
+        "{what}: only {deferred} deferred windows"
+    );
+    assert!(searched > 0, "{what}: nothing searched");
+}
+
+#[test]
+fn the_gridworld_defers_only_where_nothing_reaches_the_threshold() {
+    let runs = (0..24).map(|s| (s, [0.0, 0.05, 0.1][s as usize % 3], s % 2 == 1));
+    let fs = [GainFn::Identity, GainFn::Square, GainFn::Log];
+    audit_all(
+        "gridworld",
+        runs,
+        &fs,
+        &[100.0, 10.0, 1.0, 1.0, 0.0],
+        10,
+        |seed| GridDomain::new(GridConfig::new(4, 2), seed).unwrap(),
+    );
 }
 
 #[test]
@@ -157,30 +164,19 @@ fn the_zones_defer_only_where_nothing_reaches_the_threshold() {
         n_objects: 3,
         ..ZonesConfig::default()
     };
-    let w = [100.0, 50.0, 10.0, 10.0, 1.0];
-    let mut totals = (0, 0, f64::NEG_INFINITY);
-    for (seed, epsilon, random) in [
+    let runs = [
         (0, 0.0, false),
         (1, 0.05, false),
         (2, 0.05, true),
         (3, 0.0, true),
-    ] {
-        for f in [GainFn::Identity, GainFn::Log] {
-            let mut d = ZonesDomain::new(config.clone(), seed).unwrap();
-            let layout = Layout::uniform(config.n_objects, config.n_zones).unwrap();
-            let start = if random {
-                random_start(&layout, seed)
-            } else {
-                FactoredBelief::uniform(layout)
-            };
-            let r = audit(&mut d, &w, epsilon, &start, f);
-            assert!(
-                r.2 < 1.0,
-                "seed {seed}, ε {epsilon}, {f:?}: a deferral at gain {}",
-                r.2
-            );
-            totals = (totals.0 + r.0, totals.1 + r.1, totals.2.max(r.2));
-        }
-    }
-    assert_audited("zones", totals, 8);
+    ];
+    let fs = [GainFn::Identity, GainFn::Log];
+    audit_all(
+        "zones",
+        runs.into_iter(),
+        &fs,
+        &[100.0, 50.0, 10.0, 10.0, 1.0],
+        8,
+        |seed| ZonesDomain::new(config.clone(), seed).unwrap(),
+    );
 }
