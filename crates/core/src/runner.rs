@@ -227,8 +227,10 @@ pub fn run_episode_reported<D: Domain>(
         let outcome = domain.execute(&action)?;
         domain.update_in_place(&mut belief, &action, &outcome.observation);
         // A violated determinization redoes everything, so the window running out (or an
-        // explored information) on the same step needs no plan of its own.
-        let reason = if domain.violates(&predicted, &outcome.observation) && !domain.is_done() {
+        // explored information) on the same step needs no plan of its own. On the episode's
+        // last step it still redoes the information: the step's own is told from what the
+        // agent saw, not from what it predicted.
+        let reason = if domain.violates(&predicted, &outcome.observation) {
             Some(Reason::Observation)
         } else if plans.ahead.is_empty() && (!plans.pending.is_empty() || plans.deferred) {
             // The information window is used up: plan the next one from B_H now.
@@ -437,7 +439,11 @@ impl<D: Domain> Plans<'_, D> {
             }
         } else if reason != Reason::Horizon || deferred {
             if reason != Reason::Horizon {
-                self.actions = domain.plan_actions(belief).into();
+                self.actions = if domain.is_done() {
+                    VecDeque::new()
+                } else {
+                    domain.plan_actions(belief).into()
+                };
             }
             // τ starts with the step now when the belief already holds its observation.
             let now_observed = matches!(reason, Reason::Observation | Reason::Horizon);

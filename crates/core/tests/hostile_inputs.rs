@@ -643,3 +643,104 @@ fn a_small_side_of_the_partition_is_scored_as_the_direct_update_scores_it() {
     let p = problem(&forward, &score, &start, &trajectory, &infos);
     assert_exact_is_brute(&p, "a near-certain human told otherwise");
 }
+
+/// A room the agent expects to find empty, but whose one `Detect` finds the object and
+/// ends the episode.
+struct Surprise {
+    infos: InfoSpace,
+    seen: bool,
+}
+
+impl Domain for Surprise {
+    type Action = u8;
+    type Observation = bool;
+    type Belief = bool;
+
+    fn name(&self) -> &str {
+        "surprise"
+    }
+    fn factors(&self) -> Vec<FactorSpec> {
+        vec![FactorSpec {
+            name: "room".into(),
+            values: vec!["object".into(), "empty".into()],
+        }]
+    }
+    fn info_space(&self) -> &InfoSpace {
+        &self.infos
+    }
+    fn initial_belief(&mut self) -> bool {
+        false
+    }
+    fn human_facing(&self, seen: &bool) -> FactoredBelief {
+        belief(&[if *seen {
+            vec![1.0, 0.0]
+        } else {
+            vec![0.5, 0.5]
+        }])
+    }
+    fn plan_actions(&mut self, _: &bool) -> Vec<u8> {
+        assert!(
+            !self.seen,
+            "an acting plan asked for after the episode ended"
+        );
+        vec![0]
+    }
+    fn predict(&mut self, _: &bool, _: &u8) -> bool {
+        false
+    }
+    fn update(&mut self, _: &bool, _: &u8, seen: &bool) -> bool {
+        *seen
+    }
+    fn violates(&self, predicted: &bool, actual: &bool) -> bool {
+        predicted != actual
+    }
+    fn execute(&mut self, _: &u8) -> infogive_core::Result<Outcome<bool>> {
+        self.seen = true;
+        Ok(Outcome {
+            observation: true,
+            reward: -5.0,
+        })
+    }
+    fn is_done(&self) -> bool {
+        self.seen
+    }
+}
+
+/// An observation that violates the prediction on the episode's last step still replans the
+/// information (not the actions: there are none left), so the agent tells what it saw.
+#[test]
+fn a_surprise_on_the_last_step_is_told() {
+    let layout = Layout::uniform(1, 2).unwrap();
+    let mut domain = Surprise {
+        infos: InfoSpace::new(vec![Information::is_value(0, 0, "In(A)")], &layout).unwrap(),
+        seen: false,
+    };
+    let start = FactoredBelief::uniform(layout.clone());
+    let score = EntropyScore::new(
+        Weights::new(&[vec![10.0, 1.0]], None).unwrap(),
+        ScoreParams::default(),
+    )
+    .unwrap();
+    let forward = identity();
+    let human = Human {
+        forward: &forward,
+        score: &score,
+        start: &start,
+    };
+    let s = run_episode(
+        &mut domain,
+        &human,
+        &mut KnownScore(&score),
+        &EpisodeConfig::default(),
+        &mut NoObserver,
+    )
+    .unwrap();
+    assert!(s.terminated);
+    assert_eq!((s.steps, s.infos_given, s.plans), (1, 1, 2));
+    // S_w falls from (10 + 1) · ln 2 / 2 to 0.
+    assert!(
+        (s.human_score - 5.5 * 2f64.ln()).abs() < 1e-9,
+        "{}",
+        s.human_score
+    );
+}
