@@ -153,7 +153,7 @@ pub fn run_episode_reported<D: Domain>(
 ) -> Result<EpisodeSummary> {
     let factors = domain.factors();
     let infos = domain.info_space().clone();
-    check_human(human, &factors, &infos)?;
+    check_human(human, agent, &factors, &infos)?;
     observer.episode_start(&EpisodeStart {
         domain: domain.name(),
         factors: &factors,
@@ -329,8 +329,14 @@ pub fn run_episode_reported<D: Domain>(
 }
 
 /// Checks the human against the domain before the episode: B_H⁰ on the domain's factors,
-/// the true score's weights and the information space on B_H⁰'s layout.
-fn check_human(human: &Human<'_>, factors: &[FactorSpec], infos: &InfoSpace) -> Result<()> {
+/// the true score's weights, the agent's entropy-form planning score and the information
+/// space (values and masks) on B_H⁰'s layout.
+fn check_human(
+    human: &Human<'_>,
+    agent: &dyn InfoAgent,
+    factors: &[FactorSpec],
+    infos: &InfoSpace,
+) -> Result<()> {
     let layout = human.start.layout();
     let sizes: Vec<usize> = factors.iter().map(|f| f.values.len()).collect();
     if layout.sizes() != sizes {
@@ -346,8 +352,25 @@ fn check_human(human: &Human<'_>, factors: &[FactorSpec], infos: &InfoSpace) -> 
         es.weights()
             .check_layout(layout, "the human's start belief (true score)")?;
     }
+    if let Some(es) = agent.planning_score().entropy_form() {
+        es.weights().check_layout(
+            layout,
+            "the human's start belief (the agent's planning score)",
+        )?;
+    }
     for (j, info) in infos.iter().enumerate() {
-        info.check(layout, &format!("the domain's info_space[{j}]"))?;
+        let what = format!("the domain's info_space[{j}]");
+        info.check(layout, &what)?;
+        if infos.mask(j).len() != layout.size(info.factor) {
+            return Err(CoreError::BadInformation {
+                what,
+                detail: format!(
+                    "its mask has {} values, its factor {}",
+                    infos.mask(j).len(),
+                    layout.size(info.factor)
+                ),
+            });
+        }
     }
     Ok(())
 }
@@ -538,8 +561,9 @@ impl<D: Domain> Plans<'_, D> {
         }
         let layout = human.layout();
         let weights = es.weights();
-        // Inputs that do not fit are not judged here: the planner reports them as errors.
-        if weights.layout() != layout || now.layout() != layout {
+        // The score and the information space were checked against B_H at the start; a
+        // domain belief that does not fit is the step's error, reported after the plan.
+        if now.layout() != layout {
             return false;
         }
         let mut forwarded = human.clone();
@@ -553,11 +577,6 @@ impl<D: Domain> Plans<'_, D> {
         let below = es.params().threshold - 1e-9;
         let mut after = Vec::new();
         self.infos.iter().enumerate().all(|(j, info)| {
-            let fits = info.check(layout, "information").is_ok()
-                && self.infos.mask(j).len() == layout.size(info.factor);
-            if !fits {
-                return false;
-            }
             let q = info.marginal(now);
             if !q.is_finite() {
                 return false;

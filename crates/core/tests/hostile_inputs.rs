@@ -412,6 +412,37 @@ fn a_human_who_does_not_fit_the_domain_is_an_error() {
     assert!(err.contains("true score"), "{err}");
     let err = run(2, 3, 3).unwrap_err().to_string();
     assert!(err.contains("start belief"), "{err}");
+    // An information space built on another layout: its value fits, its mask does not.
+    let mut wide = Room::new(2);
+    wide.infos = InfoSpace::new(
+        vec![Information::is_value(0, 0, "In(A)")],
+        &Layout::uniform(1, 3).unwrap(),
+    )
+    .unwrap();
+    let start = FactoredBelief::uniform(Layout::uniform(1, 2).unwrap());
+    let score = EntropyScore::new(
+        Weights::ones(&Layout::uniform(1, 2).unwrap()),
+        ScoreParams::default(),
+    )
+    .unwrap();
+    let human = Human {
+        forward: &forward,
+        score: &score,
+        start: &start,
+    };
+    let err = run_episode(
+        &mut wide,
+        &human,
+        &mut KnownScore(&score),
+        &EpisodeConfig::default(),
+        &mut NoObserver,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("info_space[0]") && err.contains("mask"),
+        "{err}"
+    );
 }
 
 #[test]

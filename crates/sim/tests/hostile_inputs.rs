@@ -212,9 +212,9 @@ fn a_grid_belief_of_another_domain_is_refused_by_name() {
     large.human_facing(&foreign);
 }
 
-/// A planning score whose weights do not fit the domain is the planner's error, whatever
-/// the step: the runner's check for a step with nothing to tell (the deferred window) runs
-/// before the planner's input checks, and must not panic on it first.
+/// A planning score whose weights do not fit the domain is an error at the episode's start,
+/// before anything (the planner, or the runner's check for a step with nothing to tell)
+/// could use it; that check once panicked on it first.
 #[test]
 fn a_planning_score_on_another_layout_is_an_error_not_a_panic() {
     let config = ZonesConfig {
