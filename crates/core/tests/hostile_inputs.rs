@@ -775,3 +775,35 @@ fn a_surprise_on_the_last_step_is_told() {
         s.human_score
     );
 }
+
+/// An information the planner's layout does not hold is an error naming that information,
+/// whichever position it has in the space.
+#[test]
+fn an_information_off_the_layout_is_named_by_its_index() {
+    let built_on = Layout::new(&[2, 3]).unwrap();
+    let infos = InfoSpace::new(
+        vec![
+            Information::is_value(0, 1, "In(A, 1)"),
+            Information::is_value(0, 0, "In(A, 0)"),
+            Information::is_value(1, 2, "In(B, 2)"),
+        ],
+        &built_on,
+    )
+    .unwrap();
+    let layout = Layout::new(&[2]).unwrap();
+    let start = FactoredBelief::uniform(layout.clone());
+    let score = EntropyScore::new(Weights::ones(&layout), ScoreParams::default()).unwrap();
+    let forward = SymmetricNoise::new(0.0).unwrap();
+    let trajectory = vec![start.clone()];
+    let problem = problem(&forward, &score, &start, &trajectory, &infos);
+    for mode in [PlanMode::default(), PlanMode::Exact { max_nodes: 100 }] {
+        let err = InfoPlanner::new(mode)
+            .plan(&problem)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("info_space[2]") && err.contains("factor 1 is out of range"),
+            "{err}"
+        );
+    }
+}

@@ -40,7 +40,7 @@
 
 use crate::zones::belief::{ConeKind, EvidenceRecord, ObjectEstimate, ZonesBelief};
 use crate::zones::config::ZonesConfig;
-use crate::zones::histogram::{CellHistogram, cell_index};
+use crate::zones::histogram::CellHistogram;
 use crate::zones::observation::{DetectObservation, RecoveredObject};
 use crate::zones::scene::{Cone, Scene, V3};
 use rand::RngExt;
@@ -405,9 +405,7 @@ impl ParticleFilter {
     fn compute_estimate(&mut self, scene: &Scene, b: &ZonesBelief, o: usize) -> ObjectEstimate {
         let p = b.particles(o);
         let c = self.mode_cell_m;
-        let cell_of = |i: usize| (cell_index(p.xs[i], c), cell_index(p.ys[i], c));
-        self.histogram
-            .build((0..p.xs.len()).map(cell_of), p.weights);
+        self.histogram.build(p.xs, p.ys, c, p.weights);
         let (bx, by) = self.histogram.heaviest_cell().unwrap_or((0, 0));
         let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
         let mut heaviest = (0usize, -1.0f64);
