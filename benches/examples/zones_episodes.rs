@@ -2,7 +2,8 @@
 //! agent change keeps episodes the same): `zones_episodes N M TRIALS [f] [BEAM]`.
 //! Prints the mean and median planning time per episode, steps and plans, and a digest of
 //! every episode's summary. SEED=s runs one seed, TRACE=1 prints the episode, INFO_HORIZON=h
-//! sets the information window.
+//! sets the information window, STEP_CAP=k stops each episode after k steps (`STEP_CAP=1`
+//! leaves only the start plan, for profiling it).
 use infogive_core::observer::{PlanRecord, StepRecord};
 use infogive_core::planner::PlanMode;
 use infogive_core::prelude::*;
@@ -41,7 +42,8 @@ fn main() {
         start: &start,
     };
     let config = EpisodeConfig {
-        step_cap: 3000,
+        step_cap: std::env::var("STEP_CAP")
+            .map_or(3000, |k| k.parse().expect("STEP_CAP is a number")),
         mode: PlanMode::Pruned { beam_width: beam },
         info_horizon: std::env::var("INFO_HORIZON")
             .map_or(EpisodeConfig::DEFAULT_INFO_HORIZON, |h| {
