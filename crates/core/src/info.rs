@@ -52,9 +52,16 @@ impl Information {
     /// Checks the fluent against a layout: factor in range, values in range, a proper,
     /// non-empty subset (a fluent true everywhere or nowhere carries no information).
     pub fn check(&self, layout: &Layout, what: &str) -> Result<()> {
+        self.check_named(layout, || what.to_string())
+    }
+
+    /// [`Information::check`], naming the fluent `what()` only when the check fails: the
+    /// planner checks every information of every plan, and formatting each name cost more
+    /// than the checks.
+    pub(crate) fn check_named(&self, layout: &Layout, what: impl FnOnce() -> String) -> Result<()> {
         if self.factor >= layout.num_factors() {
             return Err(CoreError::BadInformation {
-                what: what.into(),
+                what: what(),
                 detail: format!(
                     "factor {} is out of range, allowed: 0..{}",
                     self.factor,
@@ -65,7 +72,7 @@ impl Information {
         let size = layout.size(self.factor);
         if let Some(&v) = self.values.iter().find(|&&v| v >= size) {
             return Err(CoreError::BadInformation {
-                what: what.into(),
+                what: what(),
                 detail: format!(
                     "value {v} is out of range for factor {}, allowed: 0..{size}",
                     self.factor
@@ -74,7 +81,7 @@ impl Information {
         }
         if self.values.windows(2).any(|w| w[0] >= w[1]) {
             return Err(CoreError::BadInformation {
-                what: what.into(),
+                what: what(),
                 detail: format!(
                     "values {:?} must be sorted and distinct (Information::new sorts them)",
                     self.values
@@ -83,7 +90,7 @@ impl Information {
         }
         if self.values.is_empty() || self.values.len() == size {
             return Err(CoreError::BadInformation {
-                what: what.into(),
+                what: what(),
                 detail: format!(
                     "the value set must be a non-empty proper subset of factor {}'s {size} values",
                     self.factor
@@ -108,7 +115,7 @@ impl InfoSpace {
     pub fn new(infos: Vec<Information>, layout: &Layout) -> Result<Self> {
         let mut masks = Vec::with_capacity(infos.len());
         for (j, info) in infos.iter().enumerate() {
-            info.check(layout, &format!("info_space[{j}]"))?;
+            info.check_named(layout, || format!("info_space[{j}]"))?;
             let mut mask = vec![false; layout.size(info.factor)];
             for &v in &info.values {
                 mask[v] = true;

@@ -176,11 +176,7 @@ impl PlanProblem<'_> {
             es.weights().check_layout(layout, "start_belief")?;
         }
         for (j, info) in self.infos.iter().enumerate() {
-            // Named only on failure: a replan checks every information, and formatting
-            // each name cost more than the checks.
-            if info.check(layout, "").is_err() {
-                info.check(layout, &format!("info_space[{j}]"))?;
-            }
+            info.check_named(layout, || format!("info_space[{j}]"))?;
             let built_for = self.infos.mask(j).len();
             if built_for != layout.size(info.factor) {
                 return Err(CoreError::Shape {
