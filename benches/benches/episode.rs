@@ -1,12 +1,19 @@
 //! Whole episodes: the gridworld at Table 1's largest size (N = 6, M = 5) and past the paper
 //! (N = 20, M = 20), and the zones domain at N = 10, M = 10 (physics, queries, filter and
 //! planning included). Planning time per episode is printed once per instance.
+//!
+//! The `planning` group times only what Table 1's runtime column counts: each iteration
+//! runs a fixed batch of seeds (the same seeds `zones_episodes` uses) and reports the mean
+//! planning time per episode of the batch (`EpisodeSummary::plan_runtime_s`, the acting
+//! plan, τ_{B_A} and the information plan of every replan), so its median is the per-episode
+//! figure Table 1 (right)'s speed target is stated in.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use infogive_core::prelude::*;
 use infogive_sim::gridworld::{GridConfig, GridDomain};
 use infogive_sim::zones::{ZonesConfig, ZonesDomain};
 use std::hint::black_box;
+use std::time::Duration;
 
 /// Runs one episode of `d` with the paper's score (f = identity) and per-value weights `w`,
 /// the planner knowing R_H.
@@ -103,5 +110,31 @@ fn episodes(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, episodes);
+/// Mean planning time per episode over the seeds 1000, 1001, … of `batch` zones episodes.
+fn zones_planning_per_episode(n: usize, m: usize, batch: u64) -> Duration {
+    let planning: f64 = (1000..1000 + batch)
+        .map(|seed| zones_episode(n, m, seed).plan_runtime_s)
+        .sum();
+    Duration::from_secs_f64(planning / batch as f64)
+}
+
+fn planning(c: &mut Criterion) {
+    let pool = pool();
+    let mut g = c.benchmark_group("planning");
+    g.sample_size(10);
+    g.measurement_time(Duration::from_secs(3));
+    g.warm_up_time(Duration::from_millis(500));
+    for (n, m, batch) in [(5, 5, 20), (5, 10, 20), (10, 10, 5)] {
+        g.bench_function(format!("zones_N{n}_M{m}_per_episode"), |b| {
+            b.iter_custom(|iters| {
+                (0..iters)
+                    .map(|_| pool.install(|| zones_planning_per_episode(black_box(n), m, batch)))
+                    .sum()
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, episodes, planning);
 criterion_main!(benches);
