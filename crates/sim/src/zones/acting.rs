@@ -34,14 +34,15 @@
 //! a seen object is more than `violation_distance_m` from its predicted position, when
 //! `Recover`'s success differs or it removed a different object, or when the kinds differ.
 
-use crate::zones::belief::{ObjectEstimate, ZonesBelief};
+use crate::zones::belief::{ObjectEstimate, ParticleView, ZonesBelief};
 use crate::zones::observation::{
     DetectObservation, Detection, RecoveredObject, ZonesAction, ZonesObservation,
 };
 use crate::zones::particles::ParticleFilter;
 use crate::zones::scene::{Scene, V3, norm, sub};
 
-/// Scratch buffers for planning, reused across calls.
+/// Scratch buffers for planning, reused across calls, and per object the view poses of its
+/// particles as the last plan found them. A planner belongs to one scene (its domain's).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Planner {
     alive: Vec<f64>,
@@ -50,6 +51,62 @@ pub(crate) struct Planner {
     by_pose_start: Vec<u32>,
     by_pose: Vec<u32>,
     scores: Vec<f64>,
+    pub(super) seen_from: Vec<SeenFrom>,
+}
+
+/// One object's particle positions as a plan last saw them, and per particle the candidate
+/// poses whose view cone holds it. Negative evidence changes weights, not positions, so
+/// about half the objects a plan searches for have the positions of the plan before (56%
+/// in `zones_episodes 5 5 100`), and their cone tests are not redone.
+#[derive(Debug, Clone, Default)]
+pub(super) struct SeenFrom {
+    pub(super) xs: Vec<f64>,
+    ys: Vec<f64>,
+    zs: Vec<f64>,
+    zones: Vec<u16>,
+    /// Particle i's poses are `poses[starts[i]..starts[i + 1]]`, in its table's batch order.
+    pub(super) starts: Vec<u32>,
+    pub(super) poses: Vec<u16>,
+}
+
+impl SeenFrom {
+    /// True when `ps` holds the very positions (bit for bit) and tables seen last.
+    pub(super) fn holds(&self, ps: &ParticleView<'_>) -> bool {
+        let same = |a: &[f64], b: &[f64]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+        };
+        same(&self.xs, ps.xs)
+            && same(&self.ys, ps.ys)
+            && same(&self.zs, ps.zs)
+            && self.zones == ps.zones
+    }
+
+    /// Tests every particle of `ps` against its table's view cones.
+    pub(super) fn rebuild(&mut self, scene: &Scene, ps: &ParticleView<'_>) {
+        self.xs.clear();
+        self.xs.extend_from_slice(ps.xs);
+        self.ys.clear();
+        self.ys.extend_from_slice(ps.ys);
+        self.zs.clear();
+        self.zs.extend_from_slice(ps.zs);
+        self.zones.clear();
+        self.zones.extend_from_slice(ps.zones);
+        self.starts.clear();
+        self.poses.clear();
+        for i in 0..ps.xs.len() {
+            self.starts.push(self.poses.len() as u32);
+            let point = [ps.xs[i], ps.ys[i], ps.zs[i]];
+            scene
+                .view_batch_of_table(ps.zones[i] as usize)
+                .for_each_inside(&scene.view, point, |k| self.poses.push(k));
+        }
+        self.starts.push(self.poses.len() as u32);
+    }
+
+    /// The poses whose view cone holds particle `i`.
+    fn poses_of(&self, i: usize) -> &[u16] {
+        &self.poses[self.starts[i] as usize..self.starts[i + 1] as usize]
+    }
 }
 
 /// The candidate pose whose reach cone holds `p` closest to its axis; if none holds it, the
@@ -132,20 +189,23 @@ impl Planner {
         self.vis_poses.clear();
         self.scores.clear();
         self.scores.resize(n_poses, 0.0);
+        if self.seen_from.len() < b.n_objects() {
+            self.seen_from.resize_with(b.n_objects(), SeenFrom::default);
+        }
         for &(o, _) in &search {
             let ps = b.particles(o);
+            let seen_from = &mut self.seen_from[o];
+            if !seen_from.holds(&ps) {
+                seen_from.rebuild(scene, &ps);
+            }
             for i in 0..ps.xs.len() {
                 let w = ps.weights[i];
-                let zone = ps.zones[i] as usize;
-                let point = [ps.xs[i], ps.ys[i], ps.zs[i]];
                 self.vis_start.push(self.vis_poses.len() as u32);
                 self.alive.push(w);
-                scene
-                    .view_batch_of_table(zone)
-                    .for_each_inside(&scene.view, point, |k| {
-                        self.vis_poses.push(k);
-                        self.scores[k as usize] += w;
-                    });
+                for &k in seen_from.poses_of(i) {
+                    self.vis_poses.push(k);
+                    self.scores[k as usize] += w;
+                }
             }
         }
         self.vis_start.push(self.vis_poses.len() as u32);

@@ -353,3 +353,63 @@ impl Domain for ZonesDomain {
         self.world.remaining() == 0
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::zones::acting::SeenFrom;
+
+    /// The acting planner keeps each object's cone tests while its particle positions stay
+    /// the same: along real episodes its plans are the plans of a planner that keeps nothing,
+    /// and it does reuse its tests.
+    #[test]
+    fn kept_cone_tests_plan_as_fresh_ones() {
+        let (mut reused, mut moved) = (0, 0);
+        for seed in 0..40 {
+            let (n_zones, n_objects) = [(5, 5), (5, 10), (10, 10)][seed as usize % 3];
+            let config = ZonesConfig {
+                n_zones,
+                n_objects,
+                ..ZonesConfig::default()
+            };
+            let mut d = ZonesDomain::new(config, seed).unwrap();
+            let mut b = d.initial_belief();
+            for _ in 0..120 {
+                if d.is_done() {
+                    break;
+                }
+                for o in b.unrecovered().collect::<Vec<_>>() {
+                    let searched = d.estimate(&b, o).is_some_and(|e| !e.localized);
+                    let before = d.planner.seen_from.get(o).filter(|s| !s.xs.is_empty());
+                    if let (true, Some(s)) = (searched, before) {
+                        let same = s.holds(&b.particles(o));
+                        reused += usize::from(same);
+                        moved += usize::from(!same);
+                    }
+                }
+                let kept = d.plan_actions(&b);
+                let fresh = Planner::default().plan(&d.scene, &mut d.filter, &b);
+                assert_eq!(kept, fresh, "N = {n_zones}, M = {n_objects}, seed {seed}");
+                // Every object searched for holds the tests of its particles now.
+                for o in b.unrecovered().collect::<Vec<_>>() {
+                    if d.estimate(&b, o).is_some_and(|e| e.localized) {
+                        continue;
+                    }
+                    let mut now = SeenFrom::default();
+                    now.rebuild(&d.scene, &b.particles(o));
+                    let kept = &d.planner.seen_from[o];
+                    assert!(kept.holds(&b.particles(o)) && kept.poses == now.poses);
+                    assert_eq!(kept.starts, now.starts);
+                    assert_eq!(kept.xs, now.xs);
+                }
+                let action = kept[0];
+                let outcome = d.execute(&action).unwrap();
+                d.update_in_place(&mut b, &action, &outcome.observation);
+            }
+        }
+        assert!(
+            reused > 100 && moved > 20,
+            "kept tests reused {reused} times, redone after particles moved {moved} times"
+        );
+    }
+}
