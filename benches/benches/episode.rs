@@ -15,15 +15,18 @@ use infogive_sim::zones::{ZonesConfig, ZonesDomain};
 use std::hint::black_box;
 use std::time::Duration;
 
-/// Runs one episode of `d` with the paper's score (f = identity) and per-value weights `w`,
-/// the planner knowing R_H.
-fn known_score_episode<D: Domain>(d: &mut D, w: &[f64]) -> EpisodeSummary {
+/// Runs one episode of `d` with the paper's score (gain function `f`) and per-value weights
+/// `w`, the planner knowing R_H.
+fn known_score_episode<D: Domain>(d: &mut D, w: &[f64], f: GainFn) -> EpisodeSummary {
     let sizes: Vec<usize> = d.factors().iter().map(|f| f.values.len()).collect();
     let start = FactoredBelief::uniform(Layout::new(&sizes).unwrap());
     let forward = SymmetricNoise::new(0.0).unwrap();
     let score = EntropyScore::new(
         Weights::repeated(w, sizes.len()).unwrap(),
-        ScoreParams::default(),
+        ScoreParams {
+            f,
+            ..ScoreParams::default()
+        },
     )
     .unwrap();
     let human = Human {
@@ -43,10 +46,10 @@ fn known_score_episode<D: Domain>(d: &mut D, w: &[f64]) -> EpisodeSummary {
 
 fn grid_episode(n: usize, m: usize, seed: u64) -> EpisodeSummary {
     let mut d = GridDomain::new(GridConfig::new(n, m), seed).unwrap();
-    known_score_episode(&mut d, &[100.0, 10.0, 1.0, 1.0, 0.0])
+    known_score_episode(&mut d, &[100.0, 10.0, 1.0, 1.0, 0.0], GainFn::Identity)
 }
 
-fn zones_episode(n: usize, m: usize, seed: u64) -> EpisodeSummary {
+fn zones_episode(n: usize, m: usize, seed: u64, f: GainFn) -> EpisodeSummary {
     let cfg = ZonesConfig {
         n_zones: n,
         n_objects: m,
@@ -56,7 +59,7 @@ fn zones_episode(n: usize, m: usize, seed: u64) -> EpisodeSummary {
     let w: Vec<f64> = (0..n)
         .map(|z| [100.0, 50.0, 10.0, 10.0, 1.0][z % 5])
         .collect();
-    known_score_episode(&mut d, &w)
+    known_score_episode(&mut d, &w, f)
 }
 
 /// Episodes run inside a rayon pool, as `infogive run` runs them (a planner called from
@@ -84,7 +87,7 @@ fn episodes(c: &mut Criterion) {
             b.iter(|| pool.install(|| grid_episode(black_box(n), m, 1)))
         });
     }
-    let s = pool.install(|| zones_episode(10, 10, 1));
+    let s = pool.install(|| zones_episode(10, 10, 1, GainFn::Identity));
     eprintln!(
         "zones N=10 M=10 seed 1: {} steps, {} plans, planning {:.2} ms",
         s.steps,
@@ -92,7 +95,7 @@ fn episodes(c: &mut Criterion) {
         s.plan_runtime_s * 1e3
     );
     g.bench_function("zones_N10_M10", |b| {
-        b.iter(|| pool.install(|| zones_episode(black_box(10), 10, 1)))
+        b.iter(|| pool.install(|| zones_episode(black_box(10), 10, 1, GainFn::Identity)))
     });
     g.finish();
     let mut g = c.benchmark_group("scale");
@@ -111,9 +114,9 @@ fn episodes(c: &mut Criterion) {
 }
 
 /// Mean planning time per episode over the seeds 1000, 1001, … of `batch` zones episodes.
-fn zones_planning_per_episode(n: usize, m: usize, batch: u64) -> Duration {
+fn zones_planning_per_episode(n: usize, m: usize, batch: u64, f: GainFn) -> Duration {
     let planning: f64 = (1000..1000 + batch)
-        .map(|seed| zones_episode(n, m, seed).plan_runtime_s)
+        .map(|seed| zones_episode(n, m, seed, f).plan_runtime_s)
         .sum();
     Duration::from_secs_f64(planning / batch as f64)
 }
@@ -122,16 +125,25 @@ fn planning(c: &mut Criterion) {
     let pool = pool();
     let mut g = c.benchmark_group("planning");
     g.sample_size(10);
-    g.measurement_time(Duration::from_secs(3));
+    g.measurement_time(Duration::from_secs(4));
     g.warm_up_time(Duration::from_millis(500));
-    for (n, m, batch) in [(5, 5, 20), (5, 10, 20), (10, 10, 5)] {
-        g.bench_function(format!("zones_N{n}_M{m}_per_episode"), |b| {
-            b.iter_custom(|iters| {
-                (0..iters)
-                    .map(|_| pool.install(|| zones_planning_per_episode(black_box(n), m, batch)))
-                    .sum()
-            })
-        });
+    // Table 1 (right)'s rows, in its order.
+    for (f, name) in [
+        (GainFn::Identity, "id"),
+        (GainFn::Square, "sq"),
+        (GainFn::Log, "log"),
+    ] {
+        for (n, m, batch) in [(5, 5, 20), (5, 10, 20), (10, 10, 5)] {
+            g.bench_function(format!("zones_N{n}_M{m}_{name}"), |b| {
+                b.iter_custom(|iters| {
+                    (0..iters)
+                        .map(|_| {
+                            pool.install(|| zones_planning_per_episode(black_box(n), m, batch, f))
+                        })
+                        .sum()
+                })
+            });
+        }
     }
     g.finish();
 }
