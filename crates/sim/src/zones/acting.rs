@@ -21,7 +21,9 @@
 //!    pose covers any remaining mass.
 //!
 //! The plan is empty only when every object is recovered. It costs one pass over the
-//! particles and poses (culled to the tables in view range) plus a greedy loop over poses.
+//! particles and poses (culled to the tables in view range; an object whose particles have
+//! not moved since the last plan keeps that plan's tests, `SeenFrom`) plus a greedy loop
+//! over poses.
 //!
 //! # Predictions and violations
 //! - `Move(p)` predicts `Moved { pose: p }`.
@@ -58,18 +60,26 @@ pub(crate) struct Planner {
 /// poses whose view cone holds it. Negative evidence changes weights, not positions, so
 /// about half the objects a plan searches for have the positions of the plan before (56%
 /// in `zones_episodes 5 5 100`), and their cone tests are not redone.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub(super) struct SeenFrom {
-    pub(super) xs: Vec<f64>,
+    xs: Vec<f64>,
     ys: Vec<f64>,
     zs: Vec<f64>,
     zones: Vec<u16>,
     /// Particle i's poses are `poses[starts[i]..starts[i + 1]]`, in its table's batch order.
-    pub(super) starts: Vec<u32>,
-    pub(super) poses: Vec<u16>,
+    starts: Vec<u32>,
+    poses: Vec<u16>,
 }
 
 impl SeenFrom {
+    /// The lists of `ps`, made afresh (for tests).
+    #[cfg(test)]
+    pub(super) fn of(scene: &Scene, ps: &ParticleView<'_>) -> Self {
+        let mut lists = Self::default();
+        lists.rebuild(scene, ps);
+        lists
+    }
+
     /// True when `ps` holds the very positions (bit for bit) and tables seen last.
     pub(super) fn holds(&self, ps: &ParticleView<'_>) -> bool {
         let same = |a: &[f64], b: &[f64]| {
@@ -82,7 +92,7 @@ impl SeenFrom {
     }
 
     /// Tests every particle of `ps` against its table's view cones.
-    pub(super) fn rebuild(&mut self, scene: &Scene, ps: &ParticleView<'_>) {
+    fn rebuild(&mut self, scene: &Scene, ps: &ParticleView<'_>) {
         self.xs.clear();
         self.xs.extend_from_slice(ps.xs);
         self.ys.clear();

@@ -380,7 +380,11 @@ mod tests {
                 }
                 for o in b.unrecovered().collect::<Vec<_>>() {
                     let searched = d.estimate(&b, o).is_some_and(|e| !e.localized);
-                    let before = d.planner.seen_from.get(o).filter(|s| !s.xs.is_empty());
+                    let before = d
+                        .planner
+                        .seen_from
+                        .get(o)
+                        .filter(|s| **s != SeenFrom::default());
                     if let (true, Some(s)) = (searched, before) {
                         let same = s.holds(&b.particles(o));
                         reused += usize::from(same);
@@ -395,12 +399,8 @@ mod tests {
                     if d.estimate(&b, o).is_some_and(|e| e.localized) {
                         continue;
                     }
-                    let mut now = SeenFrom::default();
-                    now.rebuild(&d.scene, &b.particles(o));
-                    let kept = &d.planner.seen_from[o];
-                    assert!(kept.holds(&b.particles(o)) && kept.poses == now.poses);
-                    assert_eq!(kept.starts, now.starts);
-                    assert_eq!(kept.xs, now.xs);
+                    let now = SeenFrom::of(&d.scene, &b.particles(o));
+                    assert_eq!(d.planner.seen_from[o], now);
                 }
                 let action = kept[0];
                 let outcome = d.execute(&action).unwrap();
