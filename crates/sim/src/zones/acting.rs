@@ -208,6 +208,9 @@ impl Planner {
             if !seen_from.holds(&ps) {
                 seen_from.rebuild(scene, &ps);
             }
+            // Copied into flat lists: the reverse lists and the strike-off below walk
+            // particles across objects, and reading each object's lists there instead
+            // planned 5% slower (`zones_episodes 5 5 100` and `5 10 100`).
             for i in 0..ps.xs.len() {
                 let w = ps.weights[i];
                 self.vis_start.push(self.vis_poses.len() as u32);
