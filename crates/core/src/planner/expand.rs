@@ -98,6 +98,8 @@ pub(crate) struct Scratch {
     factor_weighted: Vec<f64>,
     factor_weighted_log: Vec<f64>,
     factor_entropy: Vec<f64>,
+    /// Per factor, the optimistic estimate's potential at the node expanded last (when on).
+    factor_potential: Vec<f64>,
     factor_mass: Vec<f64>,
     factor_stamp: Vec<u32>,
     stamp: u32,
@@ -174,6 +176,7 @@ impl Scratch {
             factor_weighted: vec![0.0; f],
             factor_weighted_log: vec![0.0; f],
             factor_entropy: vec![0.0; f],
+            factor_potential: vec![0.0; f],
             factor_mass: vec![0.0; f],
             factor_stamp: vec![0; f],
             stamp: 0,
@@ -346,8 +349,11 @@ fn expand_entropy<const HASHES: bool>(
     }
     let mut h_forwarded = 0.0;
     if let Some(t) = ctx.targets {
-        for (&e, &target) in s.factor_entropy.iter().zip(t) {
-            h_forwarded += potential(es, e - target);
+        // Kept per factor: each expanded factor needs its own again below, and with f = log
+        // each is a logarithm.
+        for ((&e, &target), p) in s.factor_entropy.iter().zip(t).zip(&mut s.factor_potential) {
+            *p = potential(es, e - target);
+            h_forwarded += *p;
         }
     }
     let mut n = 0;
@@ -418,9 +424,11 @@ fn expand_entropy<const HASHES: bool>(
                 at
             }
         };
-        let potential_before = ctx
-            .targets
-            .map_or(0.0, |t| potential(es, s.factor_entropy[k] - t[k]));
+        let potential_before = if ctx.targets.is_some() {
+            s.factor_potential[k]
+        } else {
+            0.0
+        };
         for (i, &j) in infos.iter().enumerate() {
             let InfoOutcome::Changes {
                 factor_entropy,

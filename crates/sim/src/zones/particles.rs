@@ -219,7 +219,7 @@ impl ParticleFilter {
         let mut total = 0.0;
         for i in r.clone() {
             let d2 = (b.xs[i] - y[0]).powi(2) + (b.ys[i] - y[1]).powi(2);
-            b.weights[i] *= (-d2 * inv).exp();
+            b.weights[i] *= gaussian_factor(-d2 * inv);
             total += b.weights[i];
         }
         let reset = if total > 1e-300 && total.is_finite() {
@@ -444,11 +444,56 @@ impl ParticleFilter {
     }
 }
 
+/// Below this exponent `exp` is 0 in every rounding (e^-750 is about 1.8e-326, far under
+/// half the least subnormal), so it is not called: libm reaches such results through its
+/// underflow path, which sets `errno`, and most particles of a detection are that far.
+const EXP_ZERO_BELOW: f64 = -750.0;
+
+/// `exponent.exp()`, bit for bit, without libm's underflow path.
+#[inline]
+fn gaussian_factor(exponent: f64) -> f64 {
+    if exponent < EXP_ZERO_BELOW {
+        0.0
+    } else {
+        exponent.exp()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::zones::observation::Detection;
     use rand::SeedableRng;
+
+    /// The shortcut answers as `exp` does, bit for bit, on both sides of its cut and on the
+    /// special values; and the cut is where `exp` is already 0.
+    #[test]
+    fn gaussian_factor_is_exp_bit_for_bit() {
+        use rand::Rng;
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let specials = [
+            0.0,
+            -0.0,
+            -1.0,
+            -700.0,
+            -708.4,
+            -745.1,
+            -745.2,
+            EXP_ZERO_BELOW,
+            EXP_ZERO_BELOW - f64::EPSILON * 750.0,
+            -1e4,
+            -1e300,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        let random = (0..100_000).map(|_| -rng.random::<f64>() * 2000.0);
+        for x in specials.into_iter().chain(random) {
+            assert_eq!(gaussian_factor(x).to_bits(), x.exp().to_bits(), "exp({x})");
+        }
+        assert_eq!(EXP_ZERO_BELOW.exp(), 0.0);
+        // exp is 0 from about -745.13 on: the cut leaves a margin of about 4.9.
+        assert!((-745.2f64).exp() == 0.0 && (-745.0f64).exp() > 0.0);
+    }
 
     /// Every estimate and zone mass the cache hands out equals one computed afresh from the
     /// particles, through detections, negative evidence, resampling, re-seeding and recoveries.
