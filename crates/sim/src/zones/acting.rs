@@ -69,6 +69,10 @@ pub(super) struct SeenFrom {
     /// Particle i's poses are `poses[starts[i]..starts[i + 1]]`, in its table's batch order.
     starts: Vec<u32>,
     poses: Vec<u16>,
+    /// The reverse lists: the particles pose k sees are `seen[seen_starts[k]..seen_starts[k
+    /// + 1]]`, ascending.
+    seen_starts: Vec<u32>,
+    seen: Vec<u32>,
 }
 
 impl SeenFrom {
@@ -78,6 +82,20 @@ impl SeenFrom {
         let mut lists = Self::default();
         lists.rebuild(scene, ps);
         lists
+    }
+
+    /// True when the reverse lists are the pose lists inverted: pose k sees exactly the
+    /// particles whose lists hold k, in ascending order (for tests).
+    #[cfg(test)]
+    pub(super) fn reverse_lists_invert_pose_lists(&self, n_poses: usize) -> bool {
+        let mut inverted = vec![Vec::new(); n_poses];
+        for i in 0..self.xs.len() {
+            for &k in &self.poses[self.starts[i] as usize..self.starts[i + 1] as usize] {
+                inverted[k as usize].push(i as u32);
+            }
+        }
+        self.seen_starts.len() == n_poses + 1
+            && (0..n_poses).all(|k| self.seen_by(k) == inverted[k].as_slice())
     }
 
     /// True when `ps` holds the very positions (bit for bit) and tables seen last.
@@ -111,11 +129,33 @@ impl SeenFrom {
                 .for_each_inside(&scene.view, point, |k| self.poses.push(k));
         }
         self.starts.push(self.poses.len() as u32);
+        let n_poses = scene.n_poses();
+        self.seen_starts.clear();
+        self.seen_starts.resize(n_poses + 1, 0);
+        for &k in &self.poses {
+            self.seen_starts[k as usize + 1] += 1;
+        }
+        for k in 0..n_poses {
+            self.seen_starts[k + 1] += self.seen_starts[k];
+        }
+        // Filled from the back, each list's end counting down to its start: then entry k + 1
+        // holds where list k starts, and one shift puts every start in its place.
+        self.seen.clear();
+        self.seen.resize(self.poses.len(), 0);
+        for i in (0..ps.xs.len()).rev() {
+            for &k in &self.poses[self.starts[i] as usize..self.starts[i + 1] as usize] {
+                let end = &mut self.seen_starts[k as usize + 1];
+                *end -= 1;
+                self.seen[*end as usize] = i as u32;
+            }
+        }
+        self.seen_starts.remove(0);
+        self.seen_starts.push(self.seen.len() as u32);
     }
 
-    /// The poses whose view cone holds particle `i`.
-    fn poses_of(&self, i: usize) -> &[u16] {
-        &self.poses[self.starts[i] as usize..self.starts[i + 1] as usize]
+    /// The particles pose `k` sees, ascending.
+    fn seen_by(&self, k: usize) -> &[u32] {
+        &self.seen[self.seen_starts[k] as usize..self.seen_starts[k + 1] as usize]
     }
 }
 
@@ -197,8 +237,6 @@ impl Planner {
         self.alive.clear();
         self.vis_start.clear();
         self.vis_poses.clear();
-        self.scores.clear();
-        self.scores.resize(n_poses, 0.0);
         if self.seen_from.len() < b.n_objects() {
             self.seen_from.resize_with(b.n_objects(), SeenFrom::default);
         }
@@ -208,42 +246,40 @@ impl Planner {
             if !seen_from.holds(&ps) {
                 seen_from.rebuild(scene, &ps);
             }
-            // Copied into flat lists: the reverse lists and the strike-off below walk
-            // particles across objects, and reading each object's lists there instead
-            // planned 5% slower (`zones_episodes 5 5 100` and `5 10 100`).
-            for i in 0..ps.xs.len() {
-                let w = ps.weights[i];
-                self.vis_start.push(self.vis_poses.len() as u32);
-                self.alive.push(w);
-                for &k in seen_from.poses_of(i) {
-                    self.vis_poses.push(k);
-                    self.scores[k as usize] += w;
-                }
-            }
+            // Copied into flat lists: the strike-off below walks particles across objects,
+            // and reading each object's lists there instead planned 5% slower
+            // (`zones_episodes 5 5 100` and `5 10 100`).
+            let base = self.vis_poses.len() as u32;
+            self.vis_start
+                .extend(seen_from.starts[..ps.xs.len()].iter().map(|&s| base + s));
+            self.alive.extend_from_slice(ps.weights);
+            self.vis_poses.extend_from_slice(&seen_from.poses);
         }
         self.vis_start.push(self.vis_poses.len() as u32);
-        // The reverse lists: per pose, the particles it sees.
+        // The reverse lists, per pose the particles it sees (ascending), from the objects'
+        // own; and each pose's score, the mass it sees, summed in the same order. Summing
+        // pose by pose keeps each sum in a register: adding every particle's weight to its
+        // poses' scores in turn chained each addition through memory.
         self.by_pose_start.clear();
-        self.by_pose_start.resize(n_poses + 1, 0);
-        for &k in &self.vis_poses {
-            self.by_pose_start[k as usize + 1] += 1;
-        }
-        for k in 0..n_poses {
-            self.by_pose_start[k + 1] += self.by_pose_start[k];
-        }
+        self.by_pose_start.push(0);
         self.by_pose.clear();
-        self.by_pose.resize(self.vis_poses.len(), 0);
-        {
-            let mut fill: Vec<u32> = self.by_pose_start[..n_poses].to_vec();
-            for i in 0..self.alive.len() {
-                for &k in
-                    &self.vis_poses[self.vis_start[i] as usize..self.vis_start[i + 1] as usize]
-                {
-                    self.by_pose[fill[k as usize] as usize] = i as u32;
-                    fill[k as usize] += 1;
-                }
+        self.by_pose.reserve(self.vis_poses.len());
+        for k in 0..n_poses {
+            let mut offset = 0u32;
+            for &(o, _) in &search {
+                let seen_from = &self.seen_from[o];
+                self.by_pose
+                    .extend(seen_from.seen_by(k).iter().map(|&local| offset + local));
+                offset += seen_from.xs.len() as u32;
             }
+            self.by_pose_start.push(self.by_pose.len() as u32);
         }
+        self.scores.clear();
+        self.scores.extend(self.by_pose_start.windows(2).map(|w| {
+            let seen = &self.by_pose[w[0] as usize..w[1] as usize];
+            seen.iter()
+                .fold(0.0, |score, &i| score + self.alive[i as usize])
+        }));
         let mut found = vec![false; search.len()];
         for _ in 0..n_poses {
             if found.iter().all(|&f| f) {

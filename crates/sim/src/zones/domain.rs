@@ -401,6 +401,7 @@ mod tests {
                     }
                     let now = SeenFrom::of(&d.scene, &b.particles(o));
                     assert_eq!(d.planner.seen_from[o], now);
+                    assert!(now.reverse_lists_invert_pose_lists(d.scene.n_poses()));
                 }
                 let action = kept[0];
                 let outcome = d.execute(&action).unwrap();
