@@ -469,7 +469,6 @@ mod tests {
     /// special values; and the cut is where `exp` is already 0.
     #[test]
     fn gaussian_factor_is_exp_bit_for_bit() {
-        use rand::Rng;
         let mut rng = ChaCha8Rng::seed_from_u64(11);
         let specials = [
             0.0,
