@@ -42,6 +42,8 @@ use std::time::Instant;
 pub struct InfoPlanner {
     mode: PlanMode,
     layers_back: Vec<Vec<(u32, u32)>>,
+    /// Per factor, its informations in index order.
+    factor_infos: Vec<Vec<u32>>,
     current: Layer,
     next: Layer,
     counts: Vec<(usize, u64, u64)>,
@@ -75,6 +77,7 @@ impl InfoPlanner {
         Self {
             mode,
             layers_back: Vec::new(),
+            factor_infos: Vec::new(),
             current: Layer::default(),
             next: Layer::default(),
             counts: Vec::new(),
@@ -144,13 +147,17 @@ impl InfoPlanner {
             nodes: 1,
             ..PlanStats::default()
         };
-        self.layers_back.clear();
+        self.walker.spare_backs.append(&mut self.layers_back);
         self.assumed_before = 0;
         self.head_hints.0.clear();
         self.head_hints.1.clear();
         self.plant_root(problem, &layout);
 
-        let mut factor_infos: Vec<Vec<u32>> = vec![Vec::new(); factors];
+        // Reused from plan to plan: a zones plan made a list per object.
+        let mut factor_infos = std::mem::take(&mut self.factor_infos);
+        factor_infos.truncate(factors);
+        factor_infos.iter_mut().for_each(Vec::clear);
+        factor_infos.resize_with(factors, Vec::new);
         for (j, info) in problem.infos.iter().enumerate() {
             factor_infos[info.factor].push(j as u32);
         }
@@ -508,6 +515,7 @@ impl InfoPlanner {
             std::mem::swap(&mut self.current, &mut self.next);
         }
 
+        self.factor_infos = factor_infos;
         let (score, infos) = self.best_path(problem.trajectory.len());
         stats.runtime_s = started.elapsed().as_secs_f64();
         Ok(InfoPlan {

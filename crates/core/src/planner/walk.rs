@@ -50,6 +50,9 @@ pub(super) struct WalkBuffers {
     seen: SeenMap,
     /// The kept nodes' changed factors, for merge checks.
     kept_factors: KeptFactors,
+    /// Edge lists of an earlier plan's layers, emptied, for the next walks to fill: a new
+    /// list per layer grew by reallocation (a quarter of a zones plan's allocations).
+    pub spare_backs: Vec<Vec<(u32, u32)>>,
 }
 
 /// A set of (node, rank) pairs of one layer, one bit each: the walk asks it about every
@@ -125,7 +128,8 @@ pub(super) fn walk_layer(
     let builder = input.builder;
     let width = builder.layout.len();
     next.clear_nodes();
-    let mut back: Vec<(u32, u32)> = Vec::new();
+    let mut back = buffers.spare_backs.pop().unwrap_or_default();
+    back.clear();
     let WalkBuffers {
         visited,
         merger,
@@ -133,6 +137,7 @@ pub(super) fn walk_layer(
         factor_buf,
         seen,
         kept_factors,
+        spare_backs: _,
     } = buffers;
     seen.clear();
     kept_factors.clear();
