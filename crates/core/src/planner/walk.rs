@@ -130,8 +130,10 @@ pub(super) fn walk_layer(
     next.clear_nodes();
     let mut back = buffers.spare_backs.pop().unwrap_or_default();
     back.clear();
-    // The spare lists come from any layer of the last plan, its first (small) ones too.
-    back.reserve(limit.min(usize::try_from(input.candidates_total).unwrap_or(usize::MAX)));
+    if !exact {
+        // The spare lists come from any layer of the last plan, its first (small) ones too.
+        back.reserve(limit);
+    }
     let WalkBuffers {
         visited,
         merger,
