@@ -252,8 +252,23 @@ impl ZonesBelief {
             let m = &mut cached[range.clone()];
             m.fill(0.0);
             let p = self.particles(o);
-            for (w, &z) in p.weights.iter().zip(p.zones) {
-                m[z as usize] += w;
+            // A run of particles on one table (resampled copies sit together) adds into a
+            // register, stored when the run ends: the same additions in the same order, where
+            // adding into `m` itself waited on each store.
+            let mut run: Option<(usize, f64)> = None;
+            for (&w, &z) in p.weights.iter().zip(p.zones) {
+                let z = z as usize;
+                run = Some(match run {
+                    Some((table, sum)) if table == z => (table, sum + w),
+                    Some((table, sum)) => {
+                        m[table] = sum;
+                        (z, m[z] + w)
+                    }
+                    None => (z, m[z] + w),
+                });
+            }
+            if let Some((table, sum)) = run {
+                m[table] = sum;
             }
             let s: f64 = m.iter().sum();
             for x in m.iter_mut() {
