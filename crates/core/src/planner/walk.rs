@@ -132,7 +132,10 @@ pub(super) fn walk_layer(
     back.clear();
     if !exact {
         // The spare lists come from any layer of the last plan, its first (small) ones too.
-        back.reserve(limit);
+        // The layer's candidates bound it (checked against `MAX_LAYER_CANDIDATES`), where
+        // the beam's width may be anything up to `usize::MAX`.
+        let candidates = usize::try_from(input.candidates_total).unwrap_or(usize::MAX);
+        back.reserve(limit.min(candidates));
     }
     let WalkBuffers {
         visited,
