@@ -147,7 +147,7 @@ impl InfoPlanner {
             nodes: 1,
             ..PlanStats::default()
         };
-        self.walker.spare_backs.append(&mut self.layers_back);
+        self.walker.keep_backs(&mut self.layers_back);
         self.assumed_before = 0;
         self.head_hints.0.clear();
         self.head_hints.1.clear();
@@ -472,7 +472,7 @@ impl InfoPlanner {
                     share_groups(shards, workers, warm, &run_shard);
                     sharded_back = Some(number_survivors(
                         &self.shards,
-                        &mut self.next,
+                        (&mut self.next, self.walker.spare_back()),
                         (scratch, &self.helper_scratch, &layout),
                         (limit, t, warm),
                         &mut stats,
@@ -685,7 +685,7 @@ enum SelectJob<'a> {
 /// the next layer's nodes (an error past `limit`), key ranges in parallel.
 fn number_survivors(
     shards: &[Shard],
-    next: &mut Layer,
+    (next, mut back): (&mut Layer, Vec<(u32, u32)>),
     (scratch, spare, layout): Workers<'_>,
     (limit, t, warm): (usize, usize, &WarmPool),
     stats: &mut PlanStats,
@@ -697,7 +697,7 @@ fn number_survivors(
     next.clear_nodes();
     next.g.resize(kept, 0.0);
     next.given.resize(kept, false);
-    let mut back = vec![(0, 0); kept];
+    back.resize(kept, (0, 0));
     let ranges = split_numbering(shards, &mut next.g, &mut next.given, &mut back);
     share_groups(
         ranges,
@@ -845,10 +845,17 @@ mod tests {
         doubt
     }
 
-    /// The re-walk after a failed confirmation gives the plan and statistics of a walk that
-    /// confirmed every merge at once.
-    #[test]
-    fn a_failed_confirmation_walks_the_layer_again_to_the_same_result() {
+    /// Four factors of 3–4 values over four steps: exact search on two threads shards its
+    /// third and fourth layers.
+    type Fixture = (
+        FactoredBelief,
+        Vec<FactoredBelief>,
+        EntropyScore,
+        InfoSpace,
+        SymmetricNoise,
+    );
+
+    fn fixture() -> Fixture {
         let layout = Layout::new(&[3, 3, 4, 3]).unwrap();
         let start = FactoredBelief::uniform(layout.clone());
         let steps = [
@@ -897,18 +904,58 @@ mod tests {
         )
         .unwrap();
         let forward = SymmetricNoise::new(0.0).unwrap();
-        let problem = PlanProblem {
-            forward: &forward,
-            score: &score,
-            start: &start,
-            trajectory: &trajectory,
-            infos: &infos,
+        (start, trajectory, score, infos, forward)
+    }
+
+    fn problem_of(f: &Fixture) -> PlanProblem<'_> {
+        PlanProblem {
+            forward: &f.4,
+            score: &f.2,
+            start: &f.0,
+            trajectory: &f.1,
+            infos: &f.3,
             previous_given: false,
-        };
-        let pool = rayon::ThreadPoolBuilder::new()
+        }
+    }
+
+    fn two_threads() -> rayon::ThreadPool {
+        rayon::ThreadPoolBuilder::new()
             .num_threads(2)
             .build()
-            .unwrap();
+            .unwrap()
+    }
+
+    /// Plan after plan, a planner keeps at most one plan's edge lists for the next: sharded
+    /// layers take theirs from the pool too.
+    #[test]
+    fn the_spare_edge_lists_stay_one_plans_worth() {
+        let f = fixture();
+        let problem = problem_of(&f);
+        let pool = two_threads();
+        let mut planner = InfoPlanner::new(PlanMode::Exact {
+            max_nodes: 1_000_000,
+        });
+        let first = pool.install(|| planner.plan(&problem)).unwrap();
+        for _ in 0..5 {
+            let again = pool.install(|| planner.plan(&problem)).unwrap();
+            assert_eq!(again.infos, first.infos);
+            assert_eq!(again.score.to_bits(), first.score.to_bits());
+            assert!(
+                planner.walker.spare_lists() + planner.layers_back.len() <= f.1.len(),
+                "{} spare lists kept beside {} layers",
+                planner.walker.spare_lists(),
+                planner.layers_back.len()
+            );
+        }
+    }
+
+    /// The re-walk after a failed confirmation gives the plan and statistics of a walk that
+    /// confirmed every merge at once.
+    #[test]
+    fn a_failed_confirmation_walks_the_layer_again_to_the_same_result() {
+        let f = fixture();
+        let problem = problem_of(&f);
+        let pool = two_threads();
         let mode = PlanMode::Pruned { beam_width: 300 };
         let trusted = pool
             .install(|| InfoPlanner::new(mode).plan(&problem))

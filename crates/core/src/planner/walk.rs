@@ -50,9 +50,30 @@ pub(super) struct WalkBuffers {
     seen: SeenMap,
     /// The kept nodes' changed factors, for merge checks.
     kept_factors: KeptFactors,
-    /// Edge lists of an earlier plan's layers, emptied, for the next walks to fill: a new
-    /// list per layer grew by reallocation (a quarter of a zones plan's allocations).
-    pub spare_backs: Vec<Vec<(u32, u32)>>,
+    /// Edge lists of an earlier plan's layers, for the next layers to fill: a new list per
+    /// layer grew by reallocation (a quarter of a zones plan's allocations). Every layer
+    /// takes one ([`WalkBuffers::spare_back`]), so the pool holds at most one plan's lists.
+    spare_backs: Vec<Vec<(u32, u32)>>,
+}
+
+impl WalkBuffers {
+    /// Takes back the edge lists of a finished plan's layers.
+    pub(super) fn keep_backs(&mut self, backs: &mut Vec<Vec<(u32, u32)>>) {
+        self.spare_backs.append(backs);
+    }
+
+    /// How many spare lists it holds (for tests).
+    #[cfg(test)]
+    pub(super) fn spare_lists(&self) -> usize {
+        self.spare_backs.len()
+    }
+
+    /// An empty edge list for a layer, with the capacity of an earlier one when there is one.
+    pub(super) fn spare_back(&mut self) -> Vec<(u32, u32)> {
+        let mut back = self.spare_backs.pop().unwrap_or_default();
+        back.clear();
+        back
+    }
 }
 
 /// A set of (node, rank) pairs of one layer, one bit each: the walk asks it about every
@@ -128,8 +149,7 @@ pub(super) fn walk_layer(
     let builder = input.builder;
     let width = builder.layout.len();
     next.clear_nodes();
-    let mut back = buffers.spare_backs.pop().unwrap_or_default();
-    back.clear();
+    let mut back = buffers.spare_back();
     if !exact {
         // The spare lists come from any layer of the last plan, its first (small) ones too.
         // The layer's candidates bound it (checked against `MAX_LAYER_CANDIDATES`), where
