@@ -197,7 +197,7 @@ pub struct RawRow {
 }
 
 /// The domain of one row, checked.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum DomainSpec {
     /// Domain 1.
     Grid(GridConfig),
@@ -300,6 +300,18 @@ fn out_of_range(key: &str, found: impl std::fmt::Display, allowed: &str) -> anyh
 }
 
 impl Experiment {
+    /// The seed of trial `trial` of row `row`. Rows with the same domain share their worlds:
+    /// each takes the seeds of the first such row, so rows that differ only in the human
+    /// (f, weights, threshold) or the planner play the same episodes, and what differs
+    /// between them is what the agent told (common random numbers).
+    pub fn trial_seed(&self, row: usize, trial: usize) -> u64 {
+        let world = self.rows[..row]
+            .iter()
+            .position(|r| r.domain == self.rows[row].domain)
+            .unwrap_or(row);
+        trial_seed(self.seed, world, trial)
+    }
+
     /// Parses TOML text; `default_name` names the experiment when the file does not.
     pub fn from_toml(text: &str, default_name: &str) -> Result<Self> {
         let raw: RawConfig = toml::from_str(text).map_err(|e| bad_input(format!("config: {e}")))?;

@@ -1,6 +1,6 @@
 //! `infogive run`: rows × trials in parallel, results folder, MCAP log.
 
-use crate::config::{DomainSpec, Experiment, Row, trial_seed};
+use crate::config::{DomainSpec, Experiment, Row};
 use crate::error::bad_input;
 use crate::mcap_log::LogWriter;
 use crate::records::{LogMessage, Recorder, StepData, Topic};
@@ -107,7 +107,7 @@ pub(crate) fn run_in<D: Domain>(
 /// Runs one trial of one row.
 pub fn run_trial(exp: &Experiment, row_index: usize, trial: usize) -> Result<TrialResult> {
     let row = &exp.rows[row_index];
-    let seed = trial_seed(exp.seed, row_index, trial);
+    let seed = exp.trial_seed(row_index, trial);
     let at = || format!("row {:?}, trial {trial} (seed {seed})", row.label);
     match &row.domain {
         DomainSpec::Grid(g) => {
@@ -289,7 +289,7 @@ impl CreatedDirs {
 /// written.
 pub fn check_domains(exp: &Experiment) -> Result<()> {
     for (r, row) in exp.rows.iter().enumerate() {
-        let seed = trial_seed(exp.seed, r, 0);
+        let seed = exp.trial_seed(r, 0);
         let at = || format!("row {:?}", row.label);
         match &row.domain {
             DomainSpec::Grid(g) => {

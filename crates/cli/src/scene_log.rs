@@ -103,7 +103,7 @@ pub fn run_trial_logged(exp: &Experiment, row: usize, trial: usize) -> Result<Tr
     if scene_schema(exp).is_none() {
         return run_trial(exp, row, trial);
     }
-    let seed = crate::config::trial_seed(exp.seed, row, trial);
+    let seed = exp.trial_seed(row, trial);
     // A later trial's world (see `experiment::run_trial`): an ordinary failure.
     let inner = ZonesDomain::new((**z).clone(), seed)
         .with_context(|| format!("row {:?}, trial {trial} (seed {seed})", r.label))?;

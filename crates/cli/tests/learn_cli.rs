@@ -317,10 +317,10 @@ fn assert_whole_outputs(dir: &Path) {
 #[test]
 fn a_failing_trial_keeps_the_finished_trials_and_exits_with_its_code() {
     let tmp = tempfile::tempdir().unwrap();
-    // Exact search with a node limit: trial 0 fits, trial 1 exceeds it in its second
-    // episode (a failure, exit code 1).
+    // Exact search with a node limit: trial 0 fits, trial 1 exceeds it in its first
+    // episode (a failure, exit code 1). Found by trying limits for seed 4: 12 to 14 do this.
     let cfg = tmp.path().join("exact.toml");
-    std::fs::write(&cfg, zones(4, 2, "", "mode = \"exact\"\nmax_nodes = 20")).unwrap();
+    std::fs::write(&cfg, zones(4, 2, "", "mode = \"exact\"\nmax_nodes = 13")).unwrap();
     let out = tmp.path().join("exact");
     let (code, err) = run_bin(&cfg, &out);
     assert_eq!(code, 1, "{err}");

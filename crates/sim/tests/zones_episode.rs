@@ -360,3 +360,59 @@ fn a_step_with_nothing_to_tell_defers_its_window() {
         "no deferred window was planned at its next step"
     );
 }
+
+/// What an episode does in the world, step by step: (action, R_E, the agent's human-facing
+/// belief), and what it told.
+#[derive(Default)]
+struct Played {
+    world: Vec<(String, f64, Vec<f64>)>,
+    told: Vec<Option<usize>>,
+}
+
+impl Observer for Played {
+    fn step(&mut self, r: &infogive_core::observer::StepRecord<'_>) {
+        self.world.push((
+            r.action.to_owned(),
+            r.env_reward,
+            r.agent_belief.as_flat().to_vec(),
+        ));
+        self.told.push(r.info);
+    }
+}
+
+/// The agent plans its actions before its information, so the human's f changes what it
+/// tells, never what it does: the same seed plays the same episode, action for action and
+/// belief for belief, under every f (the planner's predictions along τ, which some f defer,
+/// must not shift the filter's random draws). So rows of an experiment that differ only in
+/// f compare the same episodes.
+#[test]
+fn the_human_score_changes_what_is_told_not_what_is_done() {
+    let config = ZonesConfig::default();
+    let mut told_differs = false;
+    for seed in 0..8 {
+        let played: Vec<Played> = [GainFn::Identity, GainFn::Square, GainFn::Log]
+            .into_iter()
+            .map(|f| {
+                let mut p = Played::default();
+                TableHuman::new(&config, f).play(&config, seed, &EpisodeConfig::default(), &mut p);
+                p
+            })
+            .collect();
+        for (f, p) in ["square", "log"].iter().zip(&played[1..]) {
+            assert_eq!(
+                p.world.len(),
+                played[0].world.len(),
+                "seed {seed}: {f} played another number of steps than identity"
+            );
+            assert!(
+                p.world == played[0].world,
+                "seed {seed}: {f} acted or believed otherwise than identity"
+            );
+            told_differs |= p.told != played[0].told;
+        }
+    }
+    assert!(
+        told_differs,
+        "every f told the same: the test compares nothing"
+    );
+}

@@ -79,6 +79,9 @@ pub struct ZonesBelief {
     pub(super) history: Vec<Arc<EvidenceRecord>>,
     /// The depth-image bytes of `history`.
     pub(super) history_depth_bytes: usize,
+    /// How many updates the belief has had since the initial one (which update's draws the
+    /// next one takes, `particles::Draws`).
+    pub(super) updates: u64,
     pub(super) cache: ObjectCache,
 }
 
@@ -176,6 +179,7 @@ impl ZonesBelief {
             recovered: vec![false; n_objects],
             history: Vec::new(),
             history_depth_bytes: 0,
+            updates: 0,
             cache: ObjectCache::new(n_objects, scene.n_zones()),
         };
         // Stratified by table (module docs): every zone starts at exactly the human's 1/N.

@@ -7,7 +7,7 @@ use crate::zones::observation::{
     DETECT_REWARD, DetectObservation, MOVE_REWARD, RECOVER_FAILURE_REWARD, RECOVER_SUCCESS_REWARD,
     ZonesAction, ZonesObservation,
 };
-use crate::zones::particles::ParticleFilter;
+use crate::zones::particles::{Draws, ParticleFilter};
 use crate::zones::poses::SensorPose;
 use crate::zones::scene::{Cone, Scene, Table, V3};
 use crate::zones::world::{Placement, ZonesWorld};
@@ -15,15 +15,14 @@ use infogive_core::belief::{FactoredBelief, Layout};
 use infogive_core::domain::{Domain, FactorSpec, Outcome};
 use infogive_core::info::InfoSpace;
 use infogive_core::{CoreError, Result};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 /// The 3D search-and-recover domain (§6.2) on rapier3d.
 ///
 /// Seeding: the world (placement, then sensor noise) uses ChaCha8 stream 0 of `seed`; the
-/// agent (initial particles, resampling, jitter, re-seeding) uses stream 1 of the same seed,
-/// so the agent's randomness never shifts the world's.
+/// agent (initial particles, resampling, jitter, re-seeding) uses streams 1 and up of the same
+/// seed, one per update of a belief (`particles::Draws`), so the agent's randomness never
+/// shifts the world's, and the planner's predictions never shift the agent's real updates.
 pub struct ZonesDomain {
     config: ZonesConfig,
     seed: u64,
@@ -101,9 +100,7 @@ impl ZonesDomain {
         config.validate()?;
         let scene = Scene::new(&config)?;
         let world = ZonesWorld::build(&config, &scene, placement, seed)?;
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(1);
-        let filter = ParticleFilter::new(&config, rng);
+        let filter = ParticleFilter::new(&config, Draws::new(seed));
         let (m, n) = (config.n_objects, config.n_zones);
         let layout = Layout::uniform(m, n).map_err(ZonesError::Core)?;
         let zone_names: Vec<String> = (1..=n).map(|z| format!("Z{z}")).collect();
@@ -257,7 +254,7 @@ impl Domain for ZonesDomain {
             &self.scene,
             self.config.n_objects,
             self.config.particles_per_object,
-            &mut self.filter.rng,
+            self.filter.draws.start(),
         )
     }
 
@@ -301,6 +298,8 @@ impl Domain for ZonesDomain {
         observation: &ZonesObservation,
     ) {
         self.check_belief(b);
+        self.filter.draws.begin_update(b.updates);
+        b.updates += 1;
         match observation {
             ZonesObservation::Moved { pose } => self.filter.apply_move(&self.scene, b, *pose),
             ZonesObservation::Detect(d) => self.filter.apply_detect(&self.scene, b, d),

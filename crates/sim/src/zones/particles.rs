@@ -43,7 +43,7 @@ use crate::zones::config::ZonesConfig;
 use crate::zones::histogram::CellHistogram;
 use crate::zones::observation::{DetectObservation, RecoveredObject};
 use crate::zones::scene::{Cone, Scene, V3};
-use rand::RngExt;
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use std::sync::Arc;
@@ -65,7 +65,7 @@ pub(crate) struct ParticleFilter {
     mode_cell_m: f64,
     localize_radius_m: f64,
     localize_mass: f64,
-    pub(crate) rng: ChaCha8Rng,
+    pub(crate) draws: Draws,
     cum: Vec<f64>,
     tmp: Vec<f64>,
     tmp_z: Vec<u16>,
@@ -101,8 +101,62 @@ fn visible(scene: &Scene, rec: &EvidenceRecord, half_size_m: f64, tol_m: f64, p:
     }
 }
 
+/// The agent's random draws (initial particles, resampling, jitter, re-seeding), from the
+/// domain's seed. The initial belief draws from ChaCha8 stream 1; the k-th update of a belief
+/// (counted from the initial one) draws from stream 2 + k, made when the update first draws.
+/// So what an update draws depends only on the seed and the step it updates, not on how
+/// many draws came before it: the planner's predictions along τ, whose number depends on the
+/// human's score (a deferred window predicts none), leave the real episode unchanged, and a
+/// prediction draws what the real update of the same step draws.
+#[derive(Debug, Clone)]
+pub(crate) struct Draws {
+    seed: u64,
+    rng: ChaCha8Rng,
+    /// The stream the next draw starts, when the update under way has not drawn yet.
+    pending: Option<u64>,
+}
+
+/// The initial belief's stream; update k draws from `FIRST_UPDATE_STREAM + k`.
+const START_STREAM: u64 = 1;
+const FIRST_UPDATE_STREAM: u64 = 2;
+
+impl Draws {
+    pub(crate) fn new(seed: u64) -> Self {
+        Self {
+            seed,
+            rng: stream_of(seed, START_STREAM),
+            pending: None,
+        }
+    }
+
+    /// The initial belief's draws, from the start of its stream.
+    pub(crate) fn start(&mut self) -> &mut ChaCha8Rng {
+        self.pending = None;
+        self.rng = stream_of(self.seed, START_STREAM);
+        &mut self.rng
+    }
+
+    /// Readies the draws of the update of a belief that has had `updates` updates.
+    pub(crate) fn begin_update(&mut self, updates: u64) {
+        self.pending = Some(FIRST_UPDATE_STREAM.wrapping_add(updates));
+    }
+
+    fn rng(&mut self) -> &mut ChaCha8Rng {
+        if let Some(stream) = self.pending.take() {
+            self.rng = stream_of(self.seed, stream);
+        }
+        &mut self.rng
+    }
+}
+
+fn stream_of(seed: u64, stream: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(stream);
+    rng
+}
+
 impl ParticleFilter {
-    pub(crate) fn new(cfg: &ZonesConfig, rng: ChaCha8Rng) -> Self {
+    pub(crate) fn new(cfg: &ZonesConfig, draws: Draws) -> Self {
         Self {
             sigma_m: cfg.position_sigma_m,
             fnr: cfg.false_negative_rate,
@@ -117,7 +171,7 @@ impl ParticleFilter {
             mode_cell_m: cfg.mode_cell_m,
             localize_radius_m: cfg.localize_radius_m,
             localize_mass: cfg.localize_mass,
-            rng,
+            draws,
             cum: Vec::new(),
             tmp: Vec::new(),
             tmp_z: Vec::new(),
@@ -237,8 +291,8 @@ impl ParticleFilter {
             let w = 1.0 / n as f64;
             let mut hint = usize::MAX;
             for i in r {
-                let dx: f64 = StandardNormal.sample(&mut self.rng);
-                let dy: f64 = StandardNormal.sample(&mut self.rng);
+                let dx: f64 = StandardNormal.sample(self.draws.rng());
+                let dy: f64 = StandardNormal.sample(self.draws.rng());
                 let (zone, x, yy) =
                     scene.snap_near(hint, y[0] + self.sigma_m * dx, y[1] + self.sigma_m * dy);
                 hint = zone;
@@ -310,7 +364,7 @@ impl ParticleFilter {
             self.cum.push(acc);
         }
         let step = acc / n as f64;
-        let mut pointer = self.rng.random::<f64>() * step;
+        let mut pointer = self.draws.rng().random::<f64>() * step;
         let mut j = 0;
         self.anc.clear();
         for _ in 0..n {
@@ -338,8 +392,8 @@ impl ParticleFilter {
             return;
         }
         for i in o * b.n..(o + 1) * b.n {
-            let dx: f64 = StandardNormal.sample(&mut self.rng);
-            let dy: f64 = StandardNormal.sample(&mut self.rng);
+            let dx: f64 = StandardNormal.sample(self.draws.rng());
+            let dy: f64 = StandardNormal.sample(self.draws.rng());
             let (x, y) = scene.clamp_to(
                 b.zones[i] as usize,
                 b.xs[i] + self.jitter_m * dx,
@@ -367,7 +421,7 @@ impl ParticleFilter {
             let i = o * n + ((j as f64 + 0.5) * n as f64 / k as f64) as usize;
             let mut best = (usize::MAX, 0, 0.0, 0.0);
             for _ in 0..self.reseed_tries {
-                let (zone, x, y) = scene.sample_uniform(&mut self.rng);
+                let (zone, x, y) = scene.sample_uniform(self.draws.rng());
                 let p = [x, y, scene.object_center_z_m];
                 let mut count = 0;
                 for rec in &records {
@@ -500,7 +554,7 @@ mod tests {
     fn cached_estimates_and_masses_match_fresh_ones() {
         let cfg = ZonesConfig::default();
         let scene = Scene::new(&cfg).unwrap();
-        let mut filter = ParticleFilter::new(&cfg, ChaCha8Rng::seed_from_u64(3));
+        let mut filter = ParticleFilter::new(&cfg, Draws::new(3));
         let mut rng = ChaCha8Rng::seed_from_u64(4);
         let mut b = ZonesBelief::uniform(&scene, cfg.n_objects, cfg.particles_per_object, &mut rng);
         let mut checked = 0;
