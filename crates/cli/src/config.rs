@@ -597,8 +597,9 @@ fn row_prefix(raw: &RawConfig, r: usize, section: &str) -> String {
     }
 }
 
-/// The seed of trial `trial` of row `row`: a SplitMix64 mix of the base seed and both
-/// indices, so that results do not depend on which thread runs which trial.
+/// A SplitMix64 mix of the base seed, a row index and a trial index, so that results do not
+/// depend on which thread runs which trial. Experiments call it through
+/// [`Experiment::trial_seed`], with the first row of the same domain as the row.
 pub fn trial_seed(base: u64, row: usize, trial: usize) -> u64 {
     let mut z = base
         ^ (row as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
