@@ -97,10 +97,19 @@ fn topview_draws_svg_and_png() {
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
 }
 
-/// Per row, per trial: (seed, steps, env_return, infos_given) from `episodes.csv`.
-fn episodes_by_row(out: &std::path::Path) -> Vec<Vec<(String, String, String, String)>> {
+/// One trial's line of `episodes.csv`: what the world did, and how much was told.
+#[derive(Debug, Clone, PartialEq)]
+struct Trial {
+    seed: String,
+    steps: String,
+    env_return: String,
+    infos_given: String,
+}
+
+/// Per row, its trials from `episodes.csv`.
+fn trials_by_row(out: &std::path::Path) -> Vec<Vec<Trial>> {
     let csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
-    let mut rows: Vec<Vec<_>> = Vec::new();
+    let mut rows: Vec<Vec<Trial>> = Vec::new();
     for line in csv.lines().skip(1) {
         // row,label,trial,seed,human_score,info_per_step,infos_given,steps,env_return,...
         let c: Vec<&str> = line.split(',').collect();
@@ -108,9 +117,25 @@ fn episodes_by_row(out: &std::path::Path) -> Vec<Vec<(String, String, String, St
         if rows.len() <= row {
             rows.resize_with(row + 1, Vec::new);
         }
-        rows[row].push((c[3].into(), c[7].into(), c[8].into(), c[6].into()));
+        rows[row].push(Trial {
+            seed: c[3].into(),
+            steps: c[7].into(),
+            env_return: c[8].into(),
+            infos_given: c[6].into(),
+        });
     }
     rows
+}
+
+/// `[[rows]]` for `(n, m)` under f = identity, square and log, then one log row for `other`.
+fn three_f_and_another_domain((n, m): (usize, usize), other: (usize, usize)) -> String {
+    let row =
+        |(n, m): (usize, usize), f: &str| format!("[[rows]]\nn = {n}\nm = {m}\nf = \"{f}\"\n");
+    ["identity", "square", "log"]
+        .iter()
+        .map(|f| row((n, m), f))
+        .chain([row(other, "log")])
+        .collect()
 }
 
 /// Rows with the same domain play the same worlds (common random numbers): rows that
@@ -118,62 +143,18 @@ fn episodes_by_row(out: &std::path::Path) -> Vec<Vec<(String, String, String, St
 /// was told; a row with another domain draws other worlds. In both domains.
 #[test]
 fn rows_that_differ_only_in_f_play_the_same_episodes() {
-    let zones_rows = r#"
-name = "paired-zones"
-seed = 7
-trials = 4
-step_cap = 400
-[domain]
-kind = "zones"
-[human]
-weights = [100.0, 50.0, 10.0, 10.0, 1.0]
-[[rows]]
-n = 5
-m = 5
-f = "identity"
-[[rows]]
-n = 5
-m = 5
-f = "square"
-[[rows]]
-n = 5
-m = 5
-f = "log"
-[[rows]]
-n = 5
-m = 3
-f = "log"
-"#;
-    let grid_rows = r#"
-name = "paired-grid"
-seed = 7
-trials = 4
-[domain]
-kind = "gridworld"
-[gridworld]
-n = 4
-m = 5
-[human]
-weights = [100.0, 10.0, 1.0, 1.0, 0.0]
-[[rows]]
-n = 4
-m = 5
-f = "identity"
-[[rows]]
-n = 4
-m = 5
-f = "square"
-[[rows]]
-n = 4
-m = 5
-f = "log"
-[[rows]]
-n = 4
-m = 1
-f = "log"
-"#;
+    let zones = format!(
+        "name = \"paired-zones\"\nseed = 7\ntrials = 4\nstep_cap = 400\n[domain]\nkind = \"zones\"\n\
+         [human]\nweights = [100.0, 50.0, 10.0, 10.0, 1.0]\n{}",
+        three_f_and_another_domain((5, 5), (5, 3))
+    );
+    let grid = format!(
+        "name = \"paired-grid\"\nseed = 7\ntrials = 4\n[domain]\nkind = \"gridworld\"\n\
+         [gridworld]\nn = 4\nm = 5\n[human]\nweights = [100.0, 10.0, 1.0, 1.0, 0.0]\n{}",
+        three_f_and_another_domain((4, 5), (4, 1))
+    );
     let tmp = tempfile::tempdir().unwrap();
-    for (name, text) in [("zones", zones_rows), ("grid", grid_rows)] {
+    for (name, text) in [("zones", zones), ("grid", grid)] {
         let cfg = tmp.path().join(format!("{name}.toml"));
         std::fs::write(&cfg, text).unwrap();
         let out = tmp.path().join(name);
@@ -182,28 +163,24 @@ f = "log"
             0,
             "{name}"
         );
-        let rows = episodes_by_row(&out);
+        let rows = trials_by_row(&out);
         assert_eq!(rows.len(), 4, "{name}");
-        let world = |r: &[(String, String, String, String)]| {
+        let world = |r: &[Trial]| -> Vec<(String, String, String)> {
             r.iter()
-                .map(|(seed, steps, ret, _)| (seed.clone(), steps.clone(), ret.clone()))
-                .collect::<Vec<_>>()
-        };
-        let told = |r: &[(String, String, String, String)]| {
-            r.iter().map(|e| e.3.clone()).collect::<Vec<_>>()
+                .map(|t| (t.seed.clone(), t.steps.clone(), t.env_return.clone()))
+                .collect()
         };
         for r in 1..3 {
             assert_eq!(world(&rows[r]), world(&rows[0]), "{name}: row {r}");
         }
         assert!(
-            (1..3).any(|r| told(&rows[r]) != told(&rows[0])),
+            (1..3).any(|r| rows[r] != rows[0]),
             "{name}: every f told as much: the rows compare nothing"
         );
-        let seeds = |r: &[(String, String, String, String)]| {
-            r.iter().map(|e| e.0.clone()).collect::<Vec<_>>()
-        };
         assert!(
-            seeds(&rows[3]).iter().all(|s| !seeds(&rows[0]).contains(s)),
+            rows[3]
+                .iter()
+                .all(|t| rows[0].iter().all(|u| u.seed != t.seed)),
             "{name}: another domain drew the same seeds"
         );
     }
