@@ -2,6 +2,9 @@
 //! right now: a compute loop with no shared data, split in two halves, timed on a one- and a
 //! two-thread pool in turn (`parallel_capacity [REPS]`). On a shared virtual machine this
 //! moves from run to run; quote it beside any two-thread speed-up measured at the same time.
+//! The third probe splits the same kind of loop into short sections (about 50 µs a half, a
+//! join after each), as the planner's layers synchronize: long chunks do not see a second
+//! vCPU that the host takes away for moments at a time.
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -25,6 +28,10 @@ fn sweep(buf: &mut [f64], rounds: usize) -> f64 {
     acc
 }
 
+/// The short-section probe: this many joins, each of two halves of `SECTION_ITERS` steps.
+const SECTIONS: usize = 400;
+const SECTION_ITERS: u64 = 8_000;
+
 fn main() {
     let reps: usize = std::env::args()
         .nth(1)
@@ -43,6 +50,7 @@ fn main() {
     let mut bufs = [vec![1.0f64; 1 << 17], vec![1.0f64; 1 << 17]];
     let mut compute = Vec::new();
     let mut memory = Vec::new();
+    let mut short = Vec::new();
     for _ in 0..reps {
         let mut pair = [0.0; 2];
         for (k, pool) in pools.iter().enumerate() {
@@ -60,10 +68,28 @@ fn main() {
             pair[k] = started.elapsed().as_secs_f64();
         }
         memory.push(pair[0] / pair[1]);
+        for (k, pool) in pools.iter().enumerate() {
+            let started = Instant::now();
+            let sum: f64 = pool.install(|| {
+                (0..SECTIONS)
+                    .map(|_| {
+                        let (a, b) = rayon::join(
+                            || work(black_box(SECTION_ITERS)),
+                            || work(black_box(SECTION_ITERS)),
+                        );
+                        a + b
+                    })
+                    .sum()
+            });
+            black_box(sum);
+            pair[k] = started.elapsed().as_secs_f64();
+        }
+        short.push(pair[0] / pair[1]);
     }
     for (what, ratios) in [
         ("compute-bound", &mut compute),
         ("L2-resident sweeps", &mut memory),
+        ("short sections", &mut short),
     ] {
         ratios.sort_by(f64::total_cmp);
         println!(
