@@ -517,7 +517,6 @@ fn gaussian_factor(exponent: f64) -> f64 {
 mod tests {
     use super::*;
     use crate::zones::observation::Detection;
-    use rand::SeedableRng;
 
     /// The shortcut answers as `exp` does, bit for bit, on both sides of its cut and on the
     /// special values; and the cut is where `exp` is already 0.
